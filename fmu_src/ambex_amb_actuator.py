@@ -1,0 +1,64 @@
+"""AmbActuator.fmu: the two bottom horseshoe magnets of the AMB pulling on the shaft, eqs. (22)-(26).
+
+Stateless and algebraic: every output follows from the inputs at the same instant (direct feedthrough).
+"""
+import math
+
+from ambex_fmukit import Fmi2Slave
+from ambex_model.amb import amb_forces
+from ambex_model.parameters import AmbParameters, MU_0
+
+INPUTS = ("i1", "i2", "dx", "dy")
+
+
+class AmbActuator(Fmi2Slave):
+    model_description = ("Active magnetic bearing used as a force exciter (Xu, Zhou, Jin): two bottom horseshoe "
+                         "magnets at +-2 beta from the vertical, air gaps moving with the rotor; eqs. (22)-(26).")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = self.parameter
+        P("s", 0.28e-3, "Nominal air gap s (Table 1)", "m", display_unit="mm", positive=True)
+        P("A", 2.0e-4, "Pole face area A (Table 1)", "m2", positive=True)
+        P("n_a", 240, "Windings of a coil n_a (Table 1)", type="Integer", min=1)
+        P("beta", math.radians(22.5), "Half angle between two poles beta (Table 1)", "rad", display_unit="deg")
+        P("mu_0", MU_0, "Vacuum permeability mu_0", "H/m", positive=True)
+        self.input("i1", 0.0, "Coil current of magnet 1", "A")
+        self.input("i2", 0.0, "Coil current of magnet 2", "A")
+        self.input("dx", 0.0, "Rotor-stator displacement x_s - x_p", "m", display_unit="um")
+        self.input("dy", 0.0, "Rotor-stator displacement y_s - y_p", "m", display_unit="um")
+        O = self.output
+        O("F_MX", "Horizontal magnetic force on the shaft, eq. (25)", "N", depends_on=INPUTS)
+        O("F_MY", "Vertical magnetic force on the shaft, eq. (26)", "N", depends_on=INPUTS)
+        O("F_M1", "Pull of magnet 1, eq. (23)", "N", depends_on=("i1", "dx", "dy"))
+        O("F_M2", "Pull of magnet 2, eq. (24)", "N", depends_on=("i2", "dx", "dy"))
+        O("gap1", "Air gap of magnet 1, eq. (23)", "m", depends_on=("dx", "dy"), display_unit="mm")
+        O("gap2", "Air gap of magnet 2, eq. (24)", "m", depends_on=("dx", "dy"), display_unit="mm")
+        self._amb = None
+
+    def initialize(self):
+        self._amb = AmbParameters(self.s, self.A, self.n_a, self.beta, self.mu_0)
+        self._amb.check()
+        self._evaluate()
+
+    def on_set(self, names):
+        if self.initialized or any(n in INPUTS for n in names):
+            if self._amb is not None:
+                self._evaluate()
+
+    def on_state_restored(self):
+        if self.initialized:
+            self.initialize()
+
+    def _evaluate(self):
+        a = self._amb
+        fx, fy, f1, f2, g1, g2 = amb_forces(self.dx, self.dy, self.i1, self.i2, a.nominal_gap_m, a.pole_area_m2,
+                                            float(a.windings), a.half_pole_angle_rad, a.permeability)
+        for k, gap in ((1, g1), (2, g2)):
+            if not gap > 0.0:
+                self.fail(f"gap{k} = {gap!r} m is outside its allowed range: > 0 m (the rotor touches magnet {k}; "
+                          f"dx = {self.dx!r} m, dy = {self.dy!r} m, nominal gap s = {a.nominal_gap_m!r} m)")
+        self.F_MX, self.F_MY, self.F_M1, self.F_M2, self.gap1, self.gap2 = fx, fy, f1, f2, g1, g2
+
+    def step(self, t, step_size):
+        pass

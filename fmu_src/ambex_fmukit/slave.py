@@ -1,0 +1,365 @@
+"""A pythonfmu slave base class that makes an FMU as well-formed as the Modelica Reference FMUs.
+
+What it adds to pythonfmu 0.7.0:
+- a modelDescription with UnitDefinitions, a unit and description on every Real, min/max, and a
+  ModelStructure whose Outputs list their true direct-feedthrough dependencies and whose InitialUnknowns
+  list every output and calculated parameter;
+- checked sets: a value outside its range is refused with a message naming the variable and the range;
+- the convention that makes an error an fmi2Error rather than pythonfmu's fmi2Fatal: the message is
+  logged with status Error before raising (see fmi2_status_shim.c, which maps it);
+- full FMU state save/restore and serialization of every registered variable and of the internal
+  attributes a model lists in `internal_state`, bit for bit.
+"""
+from __future__ import annotations
+
+import copy
+import datetime
+import json
+import math
+import traceback
+from typing import Any, Iterable
+
+import numpy as np
+from pythonfmu import Fmi2Slave as _PythonFmuSlave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real
+from xml.etree.ElementTree import Element, SubElement
+
+from .units import UNITS
+from .variables import VarSpec
+
+STATE_FORMAT = "ambex-fmu-state/1"
+
+
+class ModelError(ValueError):
+    """Bad input or a model that cannot go on; reported to the importer as fmi2Error."""
+
+
+class AmbexSlave(_PythonFmuSlave):
+    """Base of every ambex FMU; subclasses declare variables with `declare` and implement `step`."""
+
+    model_description: str = ""
+    default_stop_time: float = 1.2
+    default_step_size: float = 5e-5
+    internal_state: tuple[str, ...] = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.author = "ambex developers"
+        self.license = "MIT"
+        self.version = "0.1.0"
+        self.description = self.model_description
+        self.specs: dict[str, VarSpec] = {}
+        self._spec_by_vr: dict[int, VarSpec] = {}
+        self._real_getters: dict[int, Any] = {}
+        self.time = 0.0
+        self.initialized = False
+
+    # ------------------------------------------------------------------ declarations
+    def declare(self, name: str, type: str, causality: str, description: str, *, unit: str | None = None,
+                variability: str | None = None, start: Any = None, initial: str | None = None,
+                min: float | None = None, max: float | None = None, depends_on: Iterable[str] = (),
+                check=None, getter=None, display_unit: str | None = None) -> VarSpec:
+        if type == "Real" and unit is None:
+            raise TypeError(f"{name}: every Real needs a unit")
+        if unit is not None and unit not in UNITS:
+            raise TypeError(f"{name}: unit {unit!r} is not in ambex_fmukit.units.UNITS")
+        if variability is None:
+            variability = {"parameter": "fixed", "calculatedParameter": "fixed"}.get(
+                causality, "continuous" if type == "Real" else "discrete")
+        if initial is None and causality in ("parameter", "input"):
+            initial = None  # FMI's default (exact) applies
+        spec = VarSpec(name, type, causality, variability, description, unit=unit, display_unit=display_unit,
+                       start=start, initial=initial, min=min, max=max, depends_on=tuple(depends_on), check=check)
+        cls = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[type]
+        if start is not None and getter is None:
+            setattr(self, name, start)
+        var = cls(name, causality=Fmi2Causality[causality], variability=Fmi2Variability[variability],
+                  description=description, getter=getter,
+                  initial=Fmi2Initial[initial] if initial else None)
+        self.register_variable(var, nested=False)
+        spec.value_reference = var.value_reference
+        self.specs[name] = spec
+        self._spec_by_vr[var.value_reference] = spec
+        if type == "Real":
+            self._real_getters[var.value_reference] = var.getter
+        return spec
+
+    def parameter(self, name, start, description, unit=None, *, type="Real", tunable=False, positive=False, **kw):
+        """A parameter; `positive` refuses values <= 0 (a bound FMI's inclusive min cannot say)."""
+        if positive:
+            kw["check"] = greater_than(name, 0.0, unit or "")
+        return self.declare(name, type, "parameter", description, unit=unit, start=start,
+                            variability="tunable" if tunable else "fixed", **kw)
+
+    def calculated(self, name, description, unit, getter, **kw):
+        return self.declare(name, "Real", "calculatedParameter", description, unit=unit, getter=getter,
+                            initial="calculated", **kw)
+
+    def input(self, name, start, description, unit, **kw):
+        return self.declare(name, "Real", "input", description, unit=unit, start=start, **kw)
+
+    def output(self, name, description, unit, *, type="Real", depends_on=(), getter=None, **kw):
+        if getter is None and not hasattr(self, name):
+            setattr(self, name, 0.0 if type == "Real" else (0 if type == "Integer" else False))
+        return self.declare(name, type, "output", description, unit=unit, depends_on=depends_on, getter=getter,
+                            initial="calculated", **kw)
+
+    # ------------------------------------------------------------------ errors
+    def fail(self, message: str) -> None:
+        """Log `message` as an error of this instance and raise; the importer sees fmi2Error."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        raise ModelError(message)
+
+    def _guarded(self, what: str, func, *args):
+        try:
+            return func(*args)
+        except ModelError:
+            raise
+        except ValueError as exc:  # a ParameterError from the physics: the input was wrong
+            self.fail(f"{what}: {exc}")
+        except Exception as exc:  # a bug: say so loudly, with the traceback, as fatal
+            self.log(f"{self.instance_name}: internal error in {what}: {exc!r}\n{traceback.format_exc()}",
+                     Fmi2Status.fatal)
+            raise
+
+    # ------------------------------------------------------------------ FMI entry points
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+
+    def enter_initialization_mode(self):
+        pass
+
+    def exit_initialization_mode(self):
+        self._guarded("exitInitializationMode", self.initialize)
+        self.initialized = True
+
+    def initialize(self) -> None:
+        """Check the parameters together and compute what follows from them (override)."""
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        return self._guarded("doStep", self._do_step, current_time, step_size)
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.fail(f"communication step size = {step_size!r} s is outside its allowed range: > 0 s")
+        if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
+            self.fail(f"doStep at t = {current_time!r} s, but the FMU is at t = {self.time!r} s "
+                      "(restore a saved FMU state to go back in time)")
+        self.step(self.time, step_size)
+        self.time = current_time + step_size
+        return True
+
+    def step(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
+    def get_real(self, vrs):
+        try:
+            getters = [self._real_getters[vr] for vr in vrs]
+        except KeyError as exc:
+            self.fail(f"fmi2GetReal: no Real variable has valueReference {exc.args[0]}")
+        return self._guarded("fmi2GetReal", lambda: [float(g()) for g in getters])
+
+    def _set(self, vrs, values, kind: str):
+        for vr, value in zip(vrs, values):
+            spec = self._spec_by_vr.get(vr)
+            if spec is None or spec.type != kind:
+                self.fail(f"fmi2Set{kind}: no {kind} variable has valueReference {vr}")
+            self._check_settable(spec)
+            self._check_value(spec, value)
+        names = [self._spec_by_vr[vr].name for vr in vrs]
+        previous = {name: getattr(self, name) for name in names}
+        for name, value in zip(names, values):
+            setattr(self, name, value)
+        try:
+            self.on_set(names)
+        except Exception:
+            # A refused value is not kept: the FMU stays as it was before the call.
+            for name, value in previous.items():
+                setattr(self, name, value)
+            self.on_set(names)
+            raise
+
+    def _check_settable(self, spec: VarSpec) -> None:
+        if spec.causality not in ("parameter", "input"):
+            self.fail(f"{spec.name} is a {spec.causality} and cannot be set")
+        if spec.variability == "fixed" and self.initialized:
+            self.fail(f"{spec.name} is a fixed parameter and can only be set before initialization ends")
+
+    def _check_value(self, spec: VarSpec, value) -> None:
+        unit = f" {spec.unit}" if spec.unit else ""
+        if spec.type == "Boolean":
+            return
+        if spec.type == "Real" and not math.isfinite(value):
+            self.fail(f"{spec.name} = {value!r}{unit} is outside its allowed range: a finite number")
+        if spec.min is not None and value < spec.min:
+            self.fail(f"{spec.name} = {value!r}{unit} is outside its allowed range: >= {spec.min!r}{unit}")
+        if spec.max is not None and value > spec.max:
+            self.fail(f"{spec.name} = {value!r}{unit} is outside its allowed range: <= {spec.max!r}{unit}")
+        if spec.check is not None:
+            try:
+                spec.check(value)
+            except ValueError as exc:
+                self.fail(str(exc))
+
+    def on_set(self, names: list[str]) -> None:
+        """Called after values were set (override to recompute direct-feedthrough outputs)."""
+
+    def set_real(self, vrs, values):
+        self._guarded("fmi2SetReal", self._set, vrs, [float(v) for v in values], "Real")
+
+    def set_integer(self, vrs, values):
+        self._guarded("fmi2SetInteger", self._set, vrs, [int(v) for v in values], "Integer")
+
+    def set_boolean(self, vrs, values):
+        self._guarded("fmi2SetBoolean", self._set, vrs, [bool(v) for v in values], "Boolean")
+
+    def set_string(self, vrs, values):
+        self.fail("this FMU has no String variables")
+
+    # ------------------------------------------------------------------ FMU state
+    def _state_names(self) -> list[str]:
+        names = [s.name for s in self.specs.values() if s.causality in ("parameter", "input")
+                 or (s.causality == "output" and hasattr(self, s.name))]
+        return names + ["time", "initialized", *self.internal_state]
+
+    def _get_fmu_state(self):
+        return self._guarded("fmi2GetFMUstate", lambda: {
+            "format": STATE_FORMAT, "model": self.modelName,
+            "values": {n: copy.deepcopy(getattr(self, n)) for n in self._state_names()}})
+
+    def _set_fmu_state(self, state):
+        def restore():
+            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+                self.fail("fmi2SetFMUstate: not an ambex FMU state")
+            if state.get("model") != self.modelName:
+                self.fail(f"fmi2SetFMUstate: the state belongs to {state.get('model')!r}, not {self.modelName!r}")
+            for name, value in state["values"].items():
+                setattr(self, name, copy.deepcopy(value))
+            self.on_state_restored()
+        self._guarded("fmi2SetFMUstate", restore)
+
+    def on_state_restored(self) -> None:
+        """Rebuild caches derived from restored attributes (override)."""
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        def encode(v):
+            if isinstance(v, np.ndarray):
+                return {"__ndarray__": v.tolist(), "dtype": str(v.dtype), "shape": list(v.shape)}
+            raise TypeError(f"cannot serialize {type(v).__name__}")
+        # json writes floats with repr, which reads back to the identical double.
+        return json.dumps(state, default=encode, allow_nan=True).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        def decode(d):
+            if "__ndarray__" in d:
+                return np.array(d["__ndarray__"], dtype=d["dtype"]).reshape(d["shape"])
+            return d
+        return json.loads(bytes(data).decode("utf-8"), object_hook=decode)
+
+    # ------------------------------------------------------------------ modelDescription
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+        root = super().to_xml(model_options)
+        # pythonfmu's variables and structure are replaced by complete ones; its header is kept.
+        for tag in ("ModelVariables", "ModelStructure", "DefaultExperiment", "UnitDefinitions"):
+            node = root.find(tag)
+            if node is not None:
+                root.remove(node)
+        root.set("generationDateAndTime", datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"))
+        root.set("numberOfEventIndicators", "0")
+        cosim = root.find("CoSimulation")
+        cosim.set("canGetAndSetFMUstate", "true")
+        cosim.set("canSerializeFMUstate", "true")
+        cosim.set("canHandleVariableCommunicationStepSize", "true")
+        cosim.set("needsExecutionTool", "false")
+        children = list(root)
+        insert_at = 1 + children.index(cosim)
+        used = sorted({s.unit for s in self.specs.values() if s.unit})
+        if used:
+            unit_defs = Element("UnitDefinitions")
+            for name in used:
+                exponents, factor, displays = UNITS[name]
+                unit = SubElement(unit_defs, "Unit", name=name)
+                base = {k: str(v) for k, v in exponents.items()}
+                if factor != 1.0:
+                    base["factor"] = repr(factor)
+                SubElement(unit, "BaseUnit", base)
+                for dname, dfactor in displays.items():
+                    SubElement(unit, "DisplayUnit", name=dname, factor=repr(dfactor))
+            root.insert(insert_at, unit_defs)
+            insert_at += 1
+        # LogCategories come before DefaultExperiment in the schema.
+        log_node = root.find("LogCategories")
+        if log_node is not None:
+            insert_at = list(root).index(log_node) + 1
+        SubElement_at(root, insert_at, "DefaultExperiment", startTime="0.0",
+                      stopTime=repr(self.default_stop_time), stepSize=repr(self.default_step_size))
+        variables = SubElement(root, "ModelVariables")
+        ordered = sorted(self.specs.values(), key=lambda s: s.value_reference)
+        index = {s.name: i + 1 for i, s in enumerate(ordered)}
+        for spec in ordered:
+            attrs = {"name": spec.name, "valueReference": str(spec.value_reference),
+                     "description": spec.description, "causality": spec.causality,
+                     "variability": spec.variability}
+            if spec.initial:
+                attrs["initial"] = spec.initial
+            sv = SubElement(variables, "ScalarVariable", attrs)
+            type_attrs: dict[str, str] = {}
+            if spec.unit:
+                type_attrs["unit"] = spec.unit
+                if spec.display_unit:
+                    type_attrs["displayUnit"] = spec.display_unit
+            if spec.min is not None:
+                type_attrs["min"] = _fmt(spec.min, spec.type)
+            if spec.max is not None:
+                type_attrs["max"] = _fmt(spec.max, spec.type)
+            if spec.causality in ("parameter", "input") or spec.initial in ("exact", "approx"):
+                type_attrs["start"] = _fmt(getattr(self, spec.name), spec.type)
+            SubElement(sv, spec.type, type_attrs)
+        structure = SubElement(root, "ModelStructure")
+        outputs = [s for s in ordered if s.causality == "output"]
+        if outputs:
+            node = SubElement(structure, "Outputs")
+            for s in outputs:
+                deps = " ".join(str(index[d]) for d in sorted(s.depends_on, key=index.__getitem__))
+                attrs = {"index": str(index[s.name]), "dependencies": deps}
+                if deps:
+                    attrs["dependenciesKind"] = " ".join("dependent" for _ in s.depends_on)
+                SubElement(node, "Unknown", attrs)
+        initial = [s for s in ordered if s.causality in ("output", "calculatedParameter")
+                   and s.initial in ("approx", "calculated")]
+        if initial:
+            node = SubElement(structure, "InitialUnknowns")
+            for s in initial:
+                # Initial values may depend on any parameter; leaving out `dependencies` says exactly that.
+                SubElement(node, "Unknown", {"index": str(index[s.name])})
+        return root
+
+
+def greater_than(name: str, bound: float, unit: str):
+    """A check refusing values <= bound, with the message every ambex FMU uses."""
+    def check(value):
+        if not value > bound:
+            raise ValueError(f"{name} = {value!r} {unit} is outside its allowed range: > {bound!r} {unit}".replace(
+                "  ", " "))
+    return check
+
+
+def SubElement_at(parent: Element, position: int, tag: str, **attrs) -> Element:
+    node = Element(tag, attrs)
+    parent.insert(position, node)
+    return node
+
+
+def _fmt(value, type_: str) -> str:
+    if type_ == "Real":
+        return repr(float(value))
+    if type_ == "Integer":
+        return str(int(value))
+    return "true" if value else "false"
+
+
+# pythonfmu's C++ loader looks for `class X(Fmi2Slave):` in the script; model scripts import this name.
+Fmi2Slave = AmbexSlave

@@ -1,0 +1,213 @@
+"""Equations of motion of the 4-DOF bearing-pedestal system (eqs. 18-21) and their fixed-step RK4 solution.
+
+State vector y = [x_s, y_s, x_p, y_p, vx_s, vy_s, vx_p, vy_p] in m and m/s, x horizontal, y up.
+The compiled functions take the model as a flat float64 vector (see `pack_plant`) so that one call
+advances a whole communication step without crossing back into Python.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import jit
+from .amb import amb_forces
+from .contact import hertz_force
+from .defects import clearance_increment, wrap_angle
+from .kinematics import cage_speed
+from .parameters import AmbParameters, PlantParameters
+
+N_STATES = 8
+
+# Layout of the packed plant vector.
+P_N_BALLS, P_K_B, P_R0, P_MS, P_CS, P_MP, P_KP, P_CP, P_G, P_OMEGA_S, P_OMEGA_C, P_FU = range(12)
+P_SIZE = 12
+# Layout of a packed defect row.
+D_KIND, D_PHASE, D_ARC, D_DEPTH = range(4)
+# Layout of the packed AMB vector: gap, area, windings, beta, mu_0, i1, i2.
+A_S, A_AREA, A_WINDINGS, A_BETA, A_MU0, A_I1, A_I2 = range(7)
+A_SIZE = 7
+# Layout of the per-step outputs: a_x_p, a_y_p, F_bx, F_by, F_MX, F_MY.
+O_AXP, O_AYP, O_FBX, O_FBY, O_FMX, O_FMY = range(6)
+O_SIZE = 6
+
+
+def pack_plant(p: PlantParameters) -> tuple[np.ndarray, np.ndarray]:
+    """The plant as the flat vectors the kernel reads: (parameters, defects with one row per defect)."""
+    g = p.geometry
+    vec = np.zeros(P_SIZE)
+    vec[P_N_BALLS] = g.n_balls
+    vec[P_K_B] = p.contact_stiffness
+    vec[P_R0] = p.radial_clearance_m
+    vec[P_MS] = p.shaft_mass_kg
+    vec[P_CS] = p.bearing_damping
+    vec[P_MP] = p.pedestal_mass_kg
+    vec[P_KP] = p.pedestal_stiffness
+    vec[P_CP] = p.pedestal_damping
+    vec[P_G] = p.gravity
+    vec[P_OMEGA_S] = p.shaft_speed_rad_s
+    vec[P_OMEGA_C] = cage_speed(p.shaft_speed_rad_s, g.inner_race_radius_m, g.outer_race_radius_m)
+    vec[P_FU] = p.unbalance_force_n
+    defects = np.zeros((len(p.defects), 4))
+    for k, d in enumerate(p.defects):
+        defects[k] = (int(d.kind), d.phase_rad, d.arc_rad, d.depth_m)
+    return vec, defects
+
+
+def pack_amb(a: AmbParameters, i1_a: float, i2_a: float) -> np.ndarray:
+    return np.array([a.nominal_gap_m, a.pole_area_m2, float(a.windings), a.half_pole_angle_rad, a.permeability,
+                     i1_a, i2_a])
+
+
+def ball_offsets(n_balls: int) -> np.ndarray:
+    """The balls' fixed spacing 2 pi (i-1)/N of eq. (2) as rows (angle, cos, sin), computed once per model."""
+    phase = 2.0 * np.pi * np.arange(n_balls) / n_balls
+    return np.vstack((phase, np.cos(phase), np.sin(phase)))
+
+
+@jit
+def contact_forces(t, dx, dy, p, defects, balls, extra):
+    """(F_bx, F_by) [N] on the pedestal from all balls at time t, eqs. (2), (11)-(17).
+
+    The ball angle theta_i = omega_c t + offset_i is rotated from one sin/cos of omega_c t rather than
+    evaluated ball by ball, and each dent's position relative to the cage is wrapped once rather than
+    once per ball: the same numbers to rounding, several times cheaper. `extra` is scratch space of
+    one float per ball for the clearance increments.
+    """
+    omega_c_t = p[P_OMEGA_C] * t
+    ct = math.cos(omega_c_t)
+    st = math.sin(omega_c_t)
+    n_balls = balls.shape[1]
+    for i in range(n_balls):
+        extra[i] = 0.0
+    for k in range(defects.shape[0]):
+        centre = defects[k, D_PHASE]
+        if defects[k, D_KIND] == 0.0:  # inner race: the dent turns with the shaft
+            centre += p[P_OMEGA_S] * t
+        offset0 = wrap_angle(omega_c_t - centre)
+        for i in range(n_balls):
+            offset = offset0 + balls[0, i]
+            if offset >= math.pi:
+                offset -= 2.0 * math.pi
+            inc = clearance_increment(offset, defects[k, D_DEPTH], defects[k, D_ARC])
+            if inc > extra[i]:  # overlapping dents: the deeper one sets the clearance
+                extra[i] = inc
+    k_b = p[P_K_B]
+    r0 = p[P_R0]
+    fx = 0.0
+    fy = 0.0
+    for i in range(n_balls):
+        cos_th = ct * balls[1, i] - st * balls[2, i]
+        sin_th = st * balls[1, i] + ct * balls[2, i]
+        f = hertz_force(dx * cos_th + dy * sin_th - r0 - extra[i], k_b)
+        fx += f * cos_th
+        fy += f * sin_th
+    return fx, fy
+
+
+@jit
+def derivatives_into(t, y, p, defects, balls, extra, fmx, fmy, dydt):
+    """dy/dt of eqs. (18)-(21) written into `dydt`; returns (F_bx, F_by)."""
+    fbx, fby = contact_forces(t, y[0] - y[2], y[1] - y[3], p, defects, balls, extra)
+    ms = p[P_MS]
+    mp = p[P_MP]
+    wt = p[P_OMEGA_S] * t
+    dydt[0] = y[4]
+    dydt[1] = y[5]
+    dydt[2] = y[6]
+    dydt[3] = y[7]
+    dydt[4] = (p[P_FU] * math.cos(wt) + fmx - p[P_CS] * y[4] - fbx) / ms
+    dydt[5] = (p[P_FU] * math.sin(wt) - ms * p[P_G] + fmy - p[P_CS] * y[5] - fby) / ms
+    dydt[6] = (fbx - p[P_CP] * y[6] - p[P_KP] * y[2]) / mp
+    dydt[7] = (fby - p[P_CP] * y[7] - p[P_KP] * y[3] - mp * p[P_G]) / mp
+    return fbx, fby
+
+
+@jit
+def _external_force(y, amb, fmx_held, fmy_held):
+    """The shaft's external force: held inputs, or the AMB law of eqs. (23)-(26) on the current state."""
+    if amb.shape[0] == 0:
+        return fmx_held, fmy_held, 1.0, 1.0
+    fx, fy, f1, f2, g1, g2 = amb_forces(y[0] - y[2], y[1] - y[3], amb[A_I1], amb[A_I2], amb[A_S], amb[A_AREA],
+                                        amb[A_WINDINGS], amb[A_BETA], amb[A_MU0])
+    return fx, fy, g1, g2
+
+
+@jit
+def advance(y, t0, n_steps, h, p, defects, balls, amb, fmx, fmy, out):
+    """Advance the state `y` in place by `n_steps` classical RK4 steps of `h` from `t0`.
+
+    With an empty `amb` the external shaft force (fmx, fmy) is held constant over the interval (what a
+    co-simulation input is); with a packed AMB vector it is recomputed from the state at every stage (the
+    monolithic model). On return `out` holds the end-of-interval pedestal accelerations from the
+    equations of motion, the bearing forces and the external force. Returns 0, or 1 if the state stopped
+    being finite, or 2 if an AMB air gap closed.
+    """
+    n = y.shape[0]
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
+    extra = np.empty(balls.shape[1])
+    y0 = y.copy()
+    for step in range(n_steps):
+        t = t0 + step * h
+        fx, fy, g1, g2 = _external_force(y, amb, fmx, fmy)
+        if g1 <= 0.0 or g2 <= 0.0:
+            y[:] = y0
+            return 2
+        derivatives_into(t, y, p, defects, balls, extra, fx, fy, k1)
+        for j in range(n):
+            tmp[j] = y[j] + 0.5 * h * k1[j]
+        fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
+        derivatives_into(t + 0.5 * h, tmp, p, defects, balls, extra, fx, fy, k2)
+        for j in range(n):
+            tmp[j] = y[j] + 0.5 * h * k2[j]
+        fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
+        derivatives_into(t + 0.5 * h, tmp, p, defects, balls, extra, fx, fy, k3)
+        for j in range(n):
+            tmp[j] = y[j] + h * k3[j]
+        fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
+        derivatives_into(t + h, tmp, p, defects, balls, extra, fx, fy, k4)
+        finite = True
+        for j in range(n):
+            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if not math.isfinite(y[j]):
+                finite = False
+        if not finite:
+            y[:] = y0  # leave the caller's state as it was
+            return 1
+    t_end = t0 + n_steps * h
+    fx, fy, g1, g2 = _external_force(y, amb, fmx, fmy)
+    fbx, fby = derivatives_into(t_end, y, p, defects, balls, extra, fx, fy, k1)
+    out[O_AXP] = k1[6]
+    out[O_AYP] = k1[7]
+    out[O_FBX] = fbx
+    out[O_FBY] = fby
+    out[O_FMX] = fx
+    out[O_FMY] = fy
+    if g1 <= 0.0 or g2 <= 0.0:
+        return 2
+    return 0
+
+
+def derivatives(t: float, y, params: PlantParameters, fmx: float = 0.0, fmy: float = 0.0) -> np.ndarray:
+    """dy/dt of eqs. (18)-(21) for one state, as a convenience for analysis and tests."""
+    p, defects = pack_plant(params)
+    balls = ball_offsets(params.geometry.n_balls)
+    dydt = np.empty(N_STATES)
+    derivatives_into(float(t), np.asarray(y, dtype=float), p, defects, balls, np.empty(balls.shape[1]), float(fmx),
+                     float(fmy), dydt)
+    return dydt
+
+
+def static_pedestal_deflection(params: PlantParameters, external_fy_n: float = 0.0) -> float:
+    """Pedestal's vertical rest position y_p = (F_MY - (m_s + m_p) g) / K_p [m], from eqs. (19) + (21) at rest."""
+    return (external_fy_n - (params.shaft_mass_kg + params.pedestal_mass_kg) * params.gravity) / params.pedestal_stiffness
+
+
+def substeps(step_size_s: float, max_internal_step_s: float) -> tuple[int, float]:
+    """Number of RK4 steps and their length so that they tile the step exactly and none exceeds the maximum."""
+    n = max(1, math.ceil(step_size_s / max_internal_step_s * (1.0 - 1e-12)))
+    return n, step_size_s / n

@@ -1,0 +1,52 @@
+"""Bearing kinematics: cage speed (eq. 3), ball angles (eq. 2) and the characteristic fault frequencies."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parameters import BearingGeometry
+
+
+def cage_speed(shaft_speed_rad_s: float, inner_race_radius_m: float, outer_race_radius_m: float) -> float:
+    """Cage angular speed omega_c = omega_s r / (R + r) [rad/s], eq. (3) (no slip, outer race fixed)."""
+    return shaft_speed_rad_s * inner_race_radius_m / (outer_race_radius_m + inner_race_radius_m)
+
+
+def ball_angles(t_s, cage_speed_rad_s: float, n_balls: int) -> np.ndarray:
+    """Angular positions theta_i = omega_c t + 2 pi (i - 1) / N of the N balls [rad], eq. (2).
+
+    With an array of times, returns shape (len(t), N).
+    """
+    t = np.asarray(t_s, dtype=float)
+    offsets = 2.0 * np.pi * np.arange(n_balls) / n_balls
+    return cage_speed_rad_s * t[..., None] + offsets
+
+
+@dataclass(frozen=True)
+class FaultFrequencies:
+    """Characteristic frequencies of a bearing at one shaft speed [Hz]."""
+
+    shaft_hz: float
+    bpfi_hz: float
+    bpfo_hz: float
+    bsf_hz: float
+    ftf_hz: float
+
+
+def fault_frequencies(geometry: BearingGeometry, shaft_hz: float) -> FaultFrequencies:
+    """BPFI by eq. (27); BPFO, BSF (ball spin, one impact per revolution) and FTF by the standard formulas.
+
+    BPFI = N f_s (1 + d_b/D cos alpha) / 2, BPFO = N f_s (1 - d_b/D cos alpha) / 2,
+    BSF = D f_s (1 - (d_b/D cos alpha)^2) / (2 d_b), FTF = f_s (1 - d_b/D cos alpha) / 2.
+    """
+    ratio = geometry.ball_diameter_m / geometry.pitch_diameter_m * math.cos(geometry.contact_angle_rad)
+    n = geometry.n_balls
+    return FaultFrequencies(
+        shaft_hz=shaft_hz,
+        bpfi_hz=0.5 * shaft_hz * (1.0 + ratio) * n,
+        bpfo_hz=0.5 * shaft_hz * (1.0 - ratio) * n,
+        bsf_hz=0.5 * shaft_hz * geometry.pitch_diameter_m / geometry.ball_diameter_m * (1.0 - ratio * ratio),
+        ftf_hz=0.5 * shaft_hz * (1.0 - ratio),
+    )

@@ -1,0 +1,154 @@
+"""Parameter sets of the model, with the paper's values (Tables 1 and 2) as defaults, and their checks.
+
+Every check raises :class:`ParameterError` naming the parameter, its value and the allowed range, so
+that an FMU can hand the message to the importer unchanged.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+MU_0 = 4e-7 * math.pi  # vacuum permeability [H/m]
+STANDARD_GRAVITY = 9.81  # [m/s2]
+
+
+class ParameterError(ValueError):
+    """A parameter or input outside its physical range."""
+
+    def __init__(self, name: str, value, allowed: str, why: str = ""):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        text = f"{name} = {value!r} is outside its allowed range: {allowed}"
+        if why:
+            text += f" ({why})"
+        super().__init__(text)
+
+
+def require(ok: bool, name: str, value, allowed: str, why: str = "") -> None:
+    if not ok:
+        raise ParameterError(name, value, allowed, why)
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def require_finite(name: str, value) -> None:
+    require(_finite(value), name, value, "a finite number")
+
+
+def require_positive(name: str, value, unit: str = "") -> None:
+    require(_finite(value) and value > 0, name, value, f"> 0 {unit}".strip())
+
+
+def require_non_negative(name: str, value, unit: str = "") -> None:
+    require(_finite(value) and value >= 0, name, value, f">= 0 {unit}".strip())
+
+
+class DefectKind(IntEnum):
+    """Where a localized defect sits; the value is what the compiled kernel sees."""
+
+    INNER_RACE = 0  # turns with the shaft (eq. 11)
+    OUTER_RACE = 1  # fixed in the pedestal
+
+
+@dataclass(frozen=True)
+class Defect:
+    """A localized dent: a half-sine clearance bump of depth `depth_m` over the arc `arc_rad` (eqs. 9-13).
+
+    `phase_rad` is the angle of the dent's centre at t = 0, measured like the ball angles of eq. (2).
+    """
+
+    kind: DefectKind
+    depth_m: float
+    arc_rad: float
+    phase_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class BearingGeometry:
+    """Geometry of a deep-groove ball bearing; defaults: the paper's 61901 (Table 2)."""
+
+    n_balls: int = 10
+    outer_race_radius_m: float = 10.59e-3  # R
+    inner_race_radius_m: float = 7.41e-3  # r
+    ball_diameter_m: float = 3.18e-3  # d_b
+    pitch_diameter_m: float = 18e-3  # D
+    contact_angle_rad: float = 0.0  # alpha
+
+    def check(self) -> None:
+        require(isinstance(self.n_balls, int) and self.n_balls >= 3, "n_balls", self.n_balls,
+                "an integer >= 3", "fewer balls cannot carry a radial load in every direction")
+        require_positive("R", self.outer_race_radius_m, "m")
+        require_positive("r", self.inner_race_radius_m, "m")
+        require(self.outer_race_radius_m > self.inner_race_radius_m, "R", self.outer_race_radius_m,
+                f"> r = {self.inner_race_radius_m!r} m", "the outer race must enclose the inner race")
+        require_positive("d_b", self.ball_diameter_m, "m")
+        require_positive("D", self.pitch_diameter_m, "m")
+        require(self.ball_diameter_m < self.pitch_diameter_m, "d_b", self.ball_diameter_m,
+                f"< D = {self.pitch_diameter_m!r} m")
+        require(_finite(self.contact_angle_rad) and 0 <= self.contact_angle_rad < math.pi / 2,
+                "alpha", self.contact_angle_rad, "0 <= alpha < pi/2 rad (the value is in radians)")
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """The 4-DOF bearing-pedestal plant (eqs. 1-21); defaults from Table 2.
+
+    The unbalance force F_u has no value in the paper and defaults to 0.
+    """
+
+    geometry: BearingGeometry = field(default_factory=BearingGeometry)
+    contact_stiffness: float = 2.14e9  # K_b [N/m^1.5]
+    radial_clearance_m: float = 3e-6  # r_0
+    shaft_mass_kg: float = 1.2  # m_s
+    bearing_damping: float = 200.0  # c_s [N s/m]
+    pedestal_mass_kg: float = 2.0  # m_p
+    pedestal_stiffness: float = 1.5e7  # K_p [N/m]
+    pedestal_damping: float = 3000.0  # c_p [N s/m]
+    gravity: float = STANDARD_GRAVITY  # g [m/s2]
+    shaft_speed_rad_s: float = 1800 * 2 * math.pi / 60  # omega_s
+    unbalance_force_n: float = 0.0  # F_u
+    defects: tuple[Defect, ...] = ()
+
+    def check(self) -> None:
+        self.geometry.check()
+        require_positive("K_b", self.contact_stiffness, "N/m^1.5")
+        require(_finite(self.radial_clearance_m) and 0 <= self.radial_clearance_m < self.geometry.ball_diameter_m,
+                "r_0", self.radial_clearance_m, f"0 <= r_0 < d_b = {self.geometry.ball_diameter_m!r} m")
+        require_positive("m_s", self.shaft_mass_kg, "kg")
+        require_non_negative("c_s", self.bearing_damping, "N s/m")
+        require_positive("m_p", self.pedestal_mass_kg, "kg")
+        require_positive("K_p", self.pedestal_stiffness, "N/m")
+        require_non_negative("c_p", self.pedestal_damping, "N s/m")
+        require_finite("g", self.gravity)
+        require_non_negative("shaft speed", self.shaft_speed_rad_s, "rad/s")
+        require_finite("F_u", self.unbalance_force_n)
+        for k, d in enumerate(self.defects):
+            require(isinstance(d.kind, DefectKind), f"defect[{k}].kind", d.kind, "a DefectKind")
+            require_non_negative(f"defect[{k}].depth", d.depth_m, "m")
+            require(_finite(d.arc_rad) and 0 <= d.arc_rad < 2 * math.pi / self.geometry.n_balls,
+                    f"defect[{k}].arc", d.arc_rad, f"0 <= arc < 2 pi / N = {2 * math.pi / self.geometry.n_balls:.6g} rad",
+                    "a dent wider than the ball spacing is not a localized defect")
+            require_finite(f"defect[{k}].phase", d.phase_rad)
+
+
+@dataclass(frozen=True)
+class AmbParameters:
+    """The two bottom horseshoe magnets of the AMB (eqs. 22-26); defaults from Table 1."""
+
+    nominal_gap_m: float = 0.28e-3  # s
+    pole_area_m2: float = 2.0e-4  # A
+    windings: int = 240  # n_a
+    half_pole_angle_rad: float = math.radians(22.5)  # beta
+    permeability: float = MU_0  # mu_0 [H/m]
+
+    def check(self) -> None:
+        require_positive("s", self.nominal_gap_m, "m")
+        require_positive("A", self.pole_area_m2, "m2")
+        require(isinstance(self.windings, int) and self.windings >= 1, "n_a", self.windings, "an integer >= 1")
+        require(_finite(self.half_pole_angle_rad) and 0 < self.half_pole_angle_rad < math.pi / 4, "beta",
+                self.half_pole_angle_rad, "0 < beta < pi/4 rad (the value is in radians; 22.5 deg = 0.392699 rad)")
+        require_positive("mu_0", self.permeability, "H/m")

@@ -1,0 +1,88 @@
+"""Build the ambex FMUs (and the default SSP system) from fmu_src/ with pythonfmu."""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import ambex_fmukit
+import ambex_model
+
+FMU_SRC = Path(ambex_model.__file__).resolve().parents[1]
+REPO_ROOT = FMU_SRC.parent
+DEFAULT_OUT = REPO_ROOT / "build" / "fmus"
+REQUIREMENTS = "numpy>=1.26\nnumba>=0.59\n"
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    model_identifier: str
+    script: str
+
+
+FMUS = (
+    FmuSource("BearingPedestal", "ambex_bearing_pedestal.py"),
+    FmuSource("AmbActuator", "ambex_amb_actuator.py"),
+    FmuSource("BiasCurrent", "ambex_bias_current.py"),
+)
+
+
+def build_fmu(source: FmuSource, out_dir: Path, *, shim: bool = True) -> Path:
+    """Build one FMU into `out_dir` and return its path."""
+    from pythonfmu import FmuBuilder
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="ambex_build_") as tmp:
+        tmp = Path(tmp)
+        # Copy the packages without caches so that the FMU carries sources only.
+        packages = []
+        for pkg in (Path(ambex_model.__file__).parent, Path(ambex_fmukit.__file__).parent):
+            dest = tmp / pkg.name
+            shutil.copytree(pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.so", "*.o", "*.c", "shim_build.py"))
+            packages.append(dest)
+        requirements = tmp / "requirements.txt"
+        requirements.write_text(REQUIREMENTS)
+        script = FMU_SRC / source.script
+        fmu = FmuBuilder.build_FMU(script, dest=out_dir, project_files=[*packages, requirements])
+    fmu = Path(fmu)
+    if shim and sys.platform.startswith("linux"):
+        from ambex_fmukit.shim_build import install_shim_into_fmu
+        install_shim_into_fmu(fmu, source.model_identifier)
+    return fmu
+
+
+def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = False) -> list[Path]:
+    """Build every FMU and the default system `ambex.ssp` into `out_dir`."""
+    out_dir = Path(out_dir)
+    built = []
+    for source in FMUS:
+        path = build_fmu(source, out_dir)
+        built.append(path)
+        if not quiet:
+            print(f"built {path}")
+    if ssp:
+        from .systems import write_default_ssp
+        path = write_default_ssp(out_dir)
+        built.append(path)
+        if not quiet:
+            print(f"built {path}")
+    return built
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ambex build", description="Build the ambex FMUs and SSP systems.")
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default: {DEFAULT_OUT})")
+    parser.add_argument("--quiet", action="store_true", help="print nothing")
+
+
+def run(args) -> int:
+    build_all(args.out, quiet=args.quiet)
+    return 0

@@ -1,0 +1,348 @@
+"""``ambex diagnose FILE``: envelope-spectrum bearing diagnosis of a record.
+
+FILE is either a results CSV written by the harness (a ``time`` column in s
+plus signal columns) or a CWRU-style ``.mat`` file.  The analysis itself is
+:func:`ambex.diagnosis.diagnose`; this module only reads the input, prints a
+table and optionally writes JSON and a PNG plot.
+
+Wire it into an argparse CLI with::
+
+    p = subparsers.add_parser("diagnose", help=...)
+    diagnose_cmd.add_arguments(p)
+    p.set_defaults(func=diagnose_cmd.run)
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import diagnosis as dg
+
+__all__ = ["add_arguments", "run"]
+
+SIDECAR_PATTERNS = ("{name}.json", "{stem}.json", "{stem}_meta.json", "{stem}.meta.json", "{stem}_params.json")
+
+
+class InputError(Exception):
+    """Bad user input; reported with exit status 2."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``diagnose`` options to `parser`."""
+    parser.add_argument("file", type=Path, help="results CSV (time + signal columns) or CWRU .mat file")
+    parser.add_argument(
+        "--signal", metavar="NAME",
+        help="CSV column or .mat key to analyse (default: CSV: first column ending in 'a_p_y' "
+             "or containing 'acc'; .mat: the *_DE_time key)",
+    )
+    parser.add_argument("--fs", type=float, metavar="HZ",
+                        help="sampling rate in Hz (default: CSV: from the time column; .mat: 12000)")
+    parser.add_argument("--rpm", type=float,
+                        help="shaft speed in rpm (default: .mat RPM key, or 'shaft_speed_rpm' in a "
+                             "sidecar JSON next to the CSV)")
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--bearing", metavar="PRESET", choices=sorted(dg.BEARINGS),
+                   help="bearing preset (default: 6205-2RS for .mat, 61901 for CSV)")
+    g.add_argument("--geometry", metavar="N,d_mm,D_mm,alpha_deg",
+                   help="bearing geometry: balls, ball diameter mm, pitch diameter mm, contact angle deg")
+    parser.add_argument("--t-start", type=float, metavar="S", help="analyse from this time, s")
+    parser.add_argument("--t-stop", type=float, metavar="S", help="analyse up to this time, s")
+    parser.add_argument("--band", metavar="LO,HI",
+                        help="band-pass before demodulation in Hz, or 'auto' (default, most impulsive "
+                             "band) or 'none'")
+    parser.add_argument("--squared", action="store_true", help="use the squared envelope")
+    parser.add_argument("--harmonics", type=int, default=3, help="harmonics per fault family (default 3)")
+    parser.add_argument("--threshold-db", type=float, default=dg.DEFAULT_THRESHOLD_DB,
+                        help=f"decision threshold in dB (default {dg.DEFAULT_THRESHOLD_DB:g})")
+    parser.add_argument("--json", type=Path, metavar="PATH", help="write the result as JSON")
+    parser.add_argument("--png", type=Path, metavar="PATH", help="plot the envelope spectrum")
+
+
+# ---------------------------------------------------------------- input
+def _find_key(obj, key: str, depth: int = 0):
+    if depth > 4:
+        return None
+    if isinstance(obj, dict):
+        if key in obj:
+            return obj[key]
+        for v in obj.values():
+            r = _find_key(v, key, depth + 1)
+            if r is not None:
+                return r
+    return None
+
+
+def _sidecar_rpm(path: Path) -> tuple[float | None, Path | None]:
+    for pat in SIDECAR_PATTERNS:
+        p = path.with_name(pat.format(name=path.name, stem=path.stem))
+        if not p.is_file():
+            continue
+        try:
+            data = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        params = data.get("parameters") if isinstance(data, dict) else None
+        v = params.get("shaft_speed_rpm") if isinstance(params, dict) else None
+        if v is None:
+            v = _find_key(data, "shaft_speed_rpm")
+        if isinstance(v, (int, float)):
+            return float(v), p
+    return None, None
+
+
+def _read_csv(path: Path, signal: str | None):
+    with path.open(newline="") as fh:
+        header = next(csv.reader(fh), None)
+    if not header:
+        raise InputError(f"{path}: empty CSV")
+    header = [h.strip() for h in header]
+    tcol = next((i for i, h in enumerate(header) if h.lower() in ("time", "t", "time_s")), None)
+    if signal is None:
+        cands = [h for h in header if h.endswith("a_p_y")] or [h for h in header if "acc" in h.lower()]
+        if not cands:
+            raise InputError(
+                f"{path}: no column ending in 'a_p_y' or containing 'acc'; choose one with --signal "
+                f"(available: {', '.join(h for i, h in enumerate(header) if i != tcol)})"
+            )
+        signal = cands[0]
+    if signal not in header:
+        raise InputError(
+            f"{path}: no column {signal!r} (available: {', '.join(h for i, h in enumerate(header) if i != tcol)})"
+        )
+    cols = [header.index(signal)] + ([tcol] if tcol is not None else [])
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
+    except ValueError as e:
+        raise InputError(f"{path}: cannot parse numeric data: {e}") from None
+    x = data[:, 0]
+    t = data[:, 1] if tcol is not None else None
+    return signal, x, t
+
+
+def _read_mat(path: Path, signal: str | None):
+    from scipy.io import loadmat
+
+    try:
+        m = loadmat(str(path))
+    except Exception as e:  # noqa: BLE001 - scipy raises several types
+        raise InputError(f"{path}: cannot read .mat file: {e}") from None
+    keys = sorted(k for k in m if not k.startswith("__"))
+    arrays = [k for k in keys if np.asarray(m[k]).size > 1]
+    if signal is None:
+        de = [k for k in arrays if k.endswith("_DE_time")]
+        if not de:
+            raise InputError(f"{path}: no *_DE_time key; choose one with --signal (available: {', '.join(arrays)})")
+        info = dg.load_cwru_mat(path)
+        signal = info["keys"]["DE"]
+    if signal not in m:
+        raise InputError(f"{path}: no key {signal!r} (available: {', '.join(arrays)})")
+    x = np.asarray(m[signal], dtype=float).ravel()
+    rpm_keys = [k for k in keys if k.upper().endswith("RPM")]
+    prefix = signal.split("_")[0]
+    rpm_keys = [k for k in rpm_keys if k.startswith(prefix)] or rpm_keys
+    rpm = float(np.asarray(m[rpm_keys[0]]).ravel()[0]) if rpm_keys else None
+    return signal, x, rpm, (rpm_keys[0] if rpm_keys else None)
+
+
+def _geometry(args, is_mat: bool) -> tuple[dg.BearingGeometry, str]:
+    if args.geometry:
+        try:
+            n, d, D, a = (float(v) for v in args.geometry.split(","))
+            geo = dg.BearingGeometry(int(round(n)), d * 1e-3, D * 1e-3, math.radians(a))
+        except (ValueError, TypeError) as e:
+            raise InputError(f"--geometry must be N,d_mm,D_mm,alpha_deg with d < D: {e}") from None
+        return geo, f"custom ({args.geometry})"
+    name = args.bearing or ("6205-2RS" if is_mat else "61901")
+    return dg.BEARINGS[name], name
+
+
+def _band(text: str | None):
+    if text is None or text.strip().lower() == "auto":
+        return "auto"
+    if text.strip().lower() == "none":
+        return None
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--band must be LO,HI in Hz, 'auto' or 'none', got {text!r}") from None
+    if not 0 <= lo < hi:
+        raise InputError(f"--band needs 0 <= LO < HI, got {text!r}")
+    return lo, hi
+
+
+def _load(args):
+    path: Path = args.file
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    meta: dict = {"file": str(path)}
+    suffix = path.suffix.lower()
+    if suffix == ".mat":
+        signal, x, rpm, rpm_key = _read_mat(path, args.signal)
+        fs = args.fs if args.fs else dg.CWRU_FS
+        t0 = 0.0
+        t = None
+        meta["rpm_source"] = "--rpm" if args.rpm else (f"mat key {rpm_key}" if rpm is not None else None)
+        rpm = args.rpm if args.rpm else rpm
+        if rpm is None:
+            raise InputError(f"{path}: no RPM key in the file; give --rpm")
+    elif suffix in (".csv", ".txt"):
+        signal, x, t = _read_csv(path, args.signal)
+        if args.fs:
+            fs = args.fs
+        elif t is not None and t.size > 2:
+            dt = np.diff(t)
+            fs = 1.0 / float(np.median(dt))
+            if not np.allclose(dt, 1.0 / fs, rtol=1e-3, atol=0):
+                raise InputError(f"{path}: time column is not uniformly sampled; resample or give --fs")
+        else:
+            raise InputError(f"{path}: no 'time' column; give --fs")
+        t0 = float(t[0]) if t is not None else 0.0
+        if args.rpm:
+            rpm, meta["rpm_source"] = args.rpm, "--rpm"
+        else:
+            rpm, src = _sidecar_rpm(path)
+            if rpm is None:
+                raise InputError(
+                    f"{path}: shaft speed unknown: give --rpm (no sidecar JSON with 'shaft_speed_rpm' found; "
+                    f"looked for {', '.join(p.format(name=path.name, stem=path.stem) for p in SIDECAR_PATTERNS)})"
+                )
+            meta["rpm_source"] = f"sidecar {src}"
+    else:
+        raise InputError(f"{path}: unsupported file type {path.suffix!r} (expected .csv or .mat)")
+    if not (fs > 0 and math.isfinite(fs)):
+        raise InputError(f"invalid sampling rate {fs}")
+    if not (rpm > 0):
+        raise InputError(f"shaft speed must be positive, got {rpm} rpm")
+    time = t if t is not None else t0 + np.arange(x.size) / fs
+    sel = np.ones(x.size, dtype=bool)
+    if args.t_start is not None:
+        sel &= time >= args.t_start
+    if args.t_stop is not None:
+        sel &= time <= args.t_stop
+    x = x[sel]
+    if x.size < 64:
+        raise InputError(f"only {x.size} samples in the selected window; check --t-start/--t-stop")
+    if not np.all(np.isfinite(x)):
+        raise InputError(f"signal {signal!r} contains non-finite values")
+    meta.update(signal=signal, fs_hz=fs, rpm=rpm, t_start_s=float(time[sel][0]), t_stop_s=float(time[sel][-1]))
+    return x, fs, rpm, meta
+
+
+# ---------------------------------------------------------------- output
+def _table(d: dg.Diagnosis, meta: dict, bearing: str) -> str:
+    ff = d.frequencies
+    band = "none" if d.band is None else f"{d.band[0]:.0f}-{d.band[1]:.0f} Hz"
+    out = [
+        f"file     {meta['file']}  signal {meta['signal']}",
+        f"window   {meta['t_start_s']:.4g}-{meta['t_stop_s']:.4g} s, {d.n_samples} samples at {d.fs:g} Hz, "
+        f"resolution {d.resolution_hz:.3g} Hz",
+        f"speed    {meta['rpm']:g} rpm ({ff.shaft_hz:.3f} Hz, {meta.get('rpm_source')}), bearing {bearing}",
+        f"kinematics  BPFI {ff.bpfi:.2f}  BPFO {ff.bpfo:.2f}  BSF {ff.bsf:.2f}  2BSF {ff.bsf2:.2f}  "
+        f"FTF {ff.ftf:.2f} Hz",
+        f"band     {band}{' (auto, max spectral kurtosis)' if d.band_table else ''}; "
+        f"{'squared ' if d.squared else ''}envelope",
+        "",
+        f"{'candidate':<11} {'ind. dB':>7}  lines found (label: found Hz / SNR dB)",
+    ]
+    for name, c in d.candidates.items():
+        hs = "  ".join(f"{ln.label}: {ln.found_hz:.2f}/{ln.snr_db:.1f}" for ln in c.harmonics())
+        out.append(f"{name:<11} {c.indicator_db:7.1f}  {hs}")
+        sb = c.sidebands()
+        if sb:
+            out.append(f"{'':<11} {'':>7}  sidebands mean {c.sideband_db:.1f} dB: "
+                       + "  ".join(f"{ln.label}: {ln.found_hz:.2f}/{ln.snr_db:.1f}" for ln in sb))
+    out += ["", f"classification: {d.classification}  (strongest fault indicator >= {d.threshold_db:g} dB)"]
+    return "\n".join(out)
+
+
+def _plot(d: dg.Diagnosis, meta: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ff = d.frequencies
+    fmax = 1.15 * max(3.5 * ff.bpfi, 3.5 * ff.bsf2) + ff.shaft_hz
+    sel = d.freq <= fmax
+    fig, ax = plt.subplots(figsize=(11, 5.5), dpi=110)
+    ax.plot(d.freq[sel], d.spectrum[sel], color="0.25", lw=0.8, label="envelope spectrum")
+    styles = {
+        "shaft": ("tab:green", "f_r"),
+        "inner race": ("tab:red", "BPFI"),
+        "outer race": ("tab:blue", "BPFO"),
+        "ball": ("tab:purple", "2·BSF" if d.candidates["ball"].basis == "2BSF" else "BSF"),
+    }
+    for name, c in d.candidates.items():
+        color, tag = styles[name]
+        basis = c.basis
+        first = True
+        for ln in c.lines:
+            if name == "ball" and not (ln.label.split("x", 1)[-1].startswith(basis)):
+                continue
+            if ln.kind == "harmonic":
+                ax.axvline(ln.expected_hz, color=color, ls="--", lw=0.9, alpha=0.7,
+                           label=f"{name}: k·{tag} ({c.indicator_db:.1f} dB)" if first else None)
+                first = False
+            if math.isfinite(ln.found_hz):
+                ax.plot(ln.found_hz, ln.amplitude, "v" if ln.kind == "harmonic" else "^", color=color,
+                        ms=6 if ln.kind == "harmonic" else 4)
+    ax.set_xlim(0, fmax)
+    ax.set_xlabel("Frequency [Hz]")
+    ax.set_ylabel("Envelope amplitude [signal unit" + ("²" if d.squared else "") + "]")
+    band = "no band-pass" if d.band is None else f"band {d.band[0]:.0f}-{d.band[1]:.0f} Hz"
+    ax.set_title(f"{Path(meta['file']).name} [{meta['signal']}], {meta['rpm']:g} rpm, {band}: "
+                 f"{d.classification}", fontsize=11)
+    ax.grid(alpha=0.3)
+    ax.plot([], [], "kv", ms=6, label="found harmonic")
+    ax.plot([], [], "k^", ms=4, label="found sideband")
+    ax.legend(fontsize=8.5, loc="upper right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def run(args) -> int:
+    """Execute ``ambex diagnose``; returns 0 on success, 2 on bad input."""
+    try:
+        x, fs, rpm, meta = _load(args)
+        geo, bearing = _geometry(args, args.file.suffix.lower() == ".mat")
+        band = _band(args.band)
+        if args.harmonics < 1:
+            raise InputError("--harmonics must be >= 1")
+        if band not in (None, "auto") and band[1] >= 0.5 * fs:
+            raise InputError(f"--band upper edge must be below fs/2 = {0.5 * fs:g} Hz")
+        d = dg.diagnose(x, fs, rpm / 60.0, geo, band=band, squared=args.squared,
+                        n_harmonics=args.harmonics, threshold_db=args.threshold_db)
+    except InputError as e:
+        print(f"ambex diagnose: error: {e}", file=sys.stderr)
+        return 2
+    print(_table(d, meta, bearing))
+    if args.json:
+        out = {"input": {**meta, "bearing": bearing,
+                         "geometry": {k: getattr(geo, k) for k in
+                                      ("n_balls", "ball_diameter_m", "pitch_diameter_m", "contact_angle_rad")}},
+               **d.to_dict()}
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=2))
+        print(f"wrote {args.json}")
+    if args.png:
+        _plot(d, meta, args.png)
+        print(f"wrote {args.png}")
+    return 0
+
+
+def main(argv=None) -> int:  # convenience for `python -m ambex.diagnose_cmd`
+    p = argparse.ArgumentParser(prog="ambex diagnose", description=__doc__.splitlines()[0])
+    add_arguments(p)
+    return run(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,952 @@
+"""Envelope analysis and rolling-element-bearing fault diagnosis.
+
+A small, self-contained signal-processing module in the style of
+:mod:`scipy.signal`: functions take NumPy arrays (SI units: seconds, hertz,
+metres, radians) and return arrays or plain dataclasses.  Nothing here knows
+about FMI or the simulation; the same code runs on simulated pedestal
+acceleration and on measured vibration (e.g. the CWRU bearing data set).
+
+Processing chain used by :func:`diagnose`
+-----------------------------------------
+1. Optional band-pass (zero-phase Butterworth).  By default the band is
+   chosen automatically by :func:`select_band`: among a small set of
+   candidate bands the one whose complex envelope has the largest spectral
+   kurtosis (the most impulsive band) is used.  This is a deliberately
+   simplified kurtogram.
+2. Envelope via the analytic signal (:func:`scipy.signal.hilbert`), mean
+   removed, windowed, one-sided amplitude spectrum (:func:`envelope_spectrum`).
+3. For each fault candidate the expected lines (kinematic fault frequencies,
+   their harmonics and modulation sidebands) are searched within a tolerance
+   that allows for slip; each found peak is compared with the local noise
+   floor (median of the spectrum around the line), giving a per-line SNR in
+   dB and a per-candidate fault indicator (:func:`analyse_families`).
+4. A threshold rule turns the indicators into a classification.
+
+Fault frequencies (:func:`fault_frequencies`) use the standard kinematic
+formulas for a stationary outer race (f_r = shaft frequency, d = ball
+diameter, D = pitch diameter, a = contact angle, N = number of balls)::
+
+    FTF  = f_r/2 (1 - d/D cos a)
+    BPFO = N f_r/2 (1 - d/D cos a)
+    BPFI = N f_r/2 (1 + d/D cos a)
+    BSF  = D/(2 d) f_r (1 - (d/D cos a)^2)
+
+BSF here is the ball *spin* frequency (one revolution of the ball about its
+own axis).  A ball defect strikes both races once per spin revolution, so its
+impact rate is 2*BSF; some references call 2*BSF the "ball fault frequency".
+The ball candidate is therefore searched at both BSF and 2*BSF harmonics (see
+:func:`analyse_families`).  Note: the CWRU bearing-data-center table lists
+"BSF = 4.7135 x f_r" for the 6205-2RS; that number is 2*BSF in the convention
+used here (BSF = 2.3567 x f_r).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+from scipy import signal as _sig
+
+__all__ = [
+    "BearingGeometry",
+    "FaultFrequencies",
+    "BEARINGS",
+    "fault_frequencies",
+    "bandpass",
+    "envelope_spectrum",
+    "spectral_kurtosis",
+    "select_band",
+    "Line",
+    "Candidate",
+    "Diagnosis",
+    "find_line",
+    "analyse_families",
+    "comb_scale",
+    "classify",
+    "diagnose",
+    "load_cwru_mat",
+    "CANDIDATES",
+]
+
+INCH = 0.0254  # m
+
+#: Fault classes a diagnosis can return (besides "none").
+CANDIDATES = ("inner race", "outer race", "ball")
+
+
+# --------------------------------------------------------------------------
+# Geometry and kinematic fault frequencies
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BearingGeometry:
+    """Rolling-element bearing geometry.
+
+    Parameters
+    ----------
+    n_balls : int
+        Number of rolling elements N.
+    ball_diameter_m : float
+        Ball diameter d in m.
+    pitch_diameter_m : float
+        Pitch (cage) diameter D in m.
+    contact_angle_rad : float
+        Contact angle a in rad (0 for a deep-groove ball bearing under
+        radial load).
+    """
+
+    n_balls: int
+    ball_diameter_m: float
+    pitch_diameter_m: float
+    contact_angle_rad: float = 0.0
+
+    def __post_init__(self):
+        if self.n_balls < 1:
+            raise ValueError("n_balls must be >= 1")
+        if not (0 < self.ball_diameter_m < self.pitch_diameter_m):
+            raise ValueError("need 0 < ball_diameter_m < pitch_diameter_m")
+
+    @property
+    def ratio(self) -> float:
+        """d/D cos(a), dimensionless."""
+        return self.ball_diameter_m / self.pitch_diameter_m * math.cos(self.contact_angle_rad)
+
+
+@dataclass(frozen=True)
+class FaultFrequencies:
+    """Kinematic bearing frequencies in Hz (see module docstring).
+
+    ``bsf`` is the ball spin frequency; the ball-defect impact rate is
+    ``2 * bsf`` (property :attr:`bsf2`).
+    """
+
+    shaft_hz: float
+    ftf: float
+    bpfo: float
+    bpfi: float
+    bsf: float
+
+    @property
+    def bsf2(self) -> float:
+        """2*BSF in Hz, the rate at which a ball defect hits the races."""
+        return 2.0 * self.bsf
+
+    def orders(self) -> dict[str, float]:
+        """The frequencies as multiples of the shaft frequency."""
+        return {k: getattr(self, k) / self.shaft_hz for k in ("ftf", "bpfo", "bpfi", "bsf")}
+
+
+def fault_frequencies(geometry: BearingGeometry, shaft_hz: float) -> FaultFrequencies:
+    """Kinematic fault frequencies of a bearing with stationary outer race.
+
+    Parameters
+    ----------
+    geometry : BearingGeometry
+    shaft_hz : float
+        Shaft (inner-race) rotation frequency f_r in Hz.
+
+    Returns
+    -------
+    FaultFrequencies
+        FTF, BPFO, BPFI and BSF (ball spin) in Hz.
+
+    Examples
+    --------
+    >>> ff = fault_frequencies(BEARINGS["61901"], 30.0)
+    >>> round(ff.bpfi, 1)
+    176.5
+    """
+    g = geometry
+    r = g.ratio
+    n = g.n_balls
+    fr = float(shaft_hz)
+    return FaultFrequencies(
+        shaft_hz=fr,
+        ftf=0.5 * fr * (1.0 - r),
+        bpfo=0.5 * n * fr * (1.0 - r),
+        bpfi=0.5 * n * fr * (1.0 + r),
+        bsf=g.pitch_diameter_m / (2.0 * g.ball_diameter_m) * fr * (1.0 - r * r),
+    )
+
+
+#: Bearing presets.  "61901": the paper's bearing (10 balls, 3.18 mm balls,
+#: 18 mm pitch diameter).  "6205-2RS": SKF 6205-2RS JEM at the CWRU drive end.
+BEARINGS: dict[str, BearingGeometry] = {
+    "61901": BearingGeometry(10, 3.18e-3, 18.0e-3, 0.0),
+    "6205-2RS": BearingGeometry(9, 0.3126 * INCH, 1.537 * INCH, 0.0),
+}
+BEARINGS["6205"] = BEARINGS["6205-2RS"]
+
+
+# --------------------------------------------------------------------------
+# Filtering and envelope spectrum
+# --------------------------------------------------------------------------
+def bandpass(x: np.ndarray, fs: float, band: tuple[float, float], order: int = 4) -> np.ndarray:
+    """Zero-phase Butterworth band-pass.
+
+    Parameters
+    ----------
+    x : array_like
+        Signal (any unit).
+    fs : float
+        Sampling rate in Hz.
+    band : (float, float)
+        Pass band (low, high) in Hz, 0 < low < high < fs/2.  ``low <= 0``
+        gives a low-pass, ``high >= fs/2`` a high-pass.
+    order : int
+        Order of the Butterworth prototype.  The filter is applied forward and
+        backward (:func:`scipy.signal.sosfiltfilt`), so the magnitude response
+        is squared (unity in the pass band, -6 dB at the band edges).
+
+    Returns
+    -------
+    ndarray
+        Filtered signal, same unit and length as `x`.
+    """
+    lo, hi = float(band[0]), float(band[1])
+    nyq = 0.5 * fs
+    if hi <= lo:
+        raise ValueError(f"band must be (low, high) with low < high, got {band}")
+    if lo <= 0 and hi >= nyq:
+        return np.asarray(x, dtype=float).copy()
+    if lo <= 0:
+        sos = _sig.butter(order, hi, btype="lowpass", fs=fs, output="sos")
+    elif hi >= nyq:
+        sos = _sig.butter(order, lo, btype="highpass", fs=fs, output="sos")
+    else:
+        sos = _sig.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    return _sig.sosfiltfilt(sos, np.asarray(x, dtype=float))
+
+
+def envelope_spectrum(
+    x: np.ndarray,
+    fs: float,
+    band: tuple[float, float] | None = None,
+    squared: bool = False,
+    window: str | tuple = "hann",
+    nfft: int | None = None,
+    order: int = 4,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided amplitude spectrum of the (squared) envelope.
+
+    Parameters
+    ----------
+    x : array_like
+        Real signal, e.g. acceleration in m/s^2 (or g).
+    fs : float
+        Sampling rate in Hz.
+    band : (float, float) or None
+        Band-pass applied before demodulation (see :func:`bandpass`).
+        ``None``: no filtering.
+    squared : bool
+        Use the squared envelope |x_a|^2 instead of the envelope |x_a|.
+    window : str or tuple
+        Window for :func:`scipy.signal.get_window` ("hann", "boxcar",
+        "flattop", ...), applied to the mean-removed envelope.
+    nfft : int or None
+        FFT length (zero padding if larger than ``len(x)``).  Default
+        ``len(x)``, i.e. resolution fs/len(x).
+    order : int
+        Butterworth order for the band-pass.
+
+    Returns
+    -------
+    freq_hz : ndarray
+        Frequencies 0 .. fs/2 in Hz, spacing fs/nfft.
+    amplitude : ndarray
+        Amplitude spectrum in units of `x` (``squared=False``) or units of
+        `x` squared (``squared=True``).
+
+    Notes
+    -----
+    Scaling.  The envelope e(t) = |hilbert(x)| has its mean removed and is
+    multiplied by the window w; the spectrum is ``2 |FFT(w e)| / sum(w)``
+    (the DC bin is not doubled).  Dividing by sum(w) corrects the window's
+    coherent gain and the factor 2 folds the negative frequencies, so a
+    sinusoid of amplitude a *in the envelope* that falls on a bin reads a.
+
+    For the pure AM signal x = A (1 + m cos 2 pi f_m t) cos 2 pi f_c t
+    (f_c > f_m, m <= 1) the envelope is A (1 + m cos 2 pi f_m t), hence
+
+    * ``squared=False``: a peak of amplitude **A m** at f_m;
+    * ``squared=True``: e^2 = A^2 (1 + m^2/2 + 2 m cos 2 pi f_m t
+      + (m^2/2) cos 4 pi f_m t), so a peak of **2 A^2 m** at f_m and
+      **A^2 m^2 / 2** at 2 f_m.
+
+    If f_m lies between bins the peak is reduced by the window's scalloping
+    loss: at half a bin offset by the factor sinc(1/2)/(1 - 1/4) = 0.849
+    (-1.42 dB) for "hann" and sinc(1/2) = 0.637 (-3.92 dB) for "boxcar";
+    use ``window="flattop"`` (< 0.02 dB) or zero padding (`nfft`) when
+    amplitudes off the bin grid matter.  The analytic signal is computed on
+    the whole record, so the first and last few periods of the lowest
+    carrier frequency carry end effects; they are negligible for records of
+    many modulation periods.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError("x must be one-dimensional")
+    n = x.size
+    if n < 8:
+        raise ValueError("signal too short")
+    if band is not None:
+        x = bandpass(x, fs, band, order=order)
+    env = np.abs(_sig.hilbert(x))
+    if squared:
+        env = env * env
+    env = env - env.mean()
+    w = _sig.get_window(window, n, fftbins=True)
+    nfft = n if nfft is None else int(nfft)
+    if nfft < n:
+        raise ValueError("nfft must be >= len(x)")
+    spec = np.abs(np.fft.rfft(env * w, n=nfft)) / w.sum()
+    spec[1:] *= 2.0
+    if nfft % 2 == 0:
+        spec[-1] /= 2.0  # Nyquist bin has no negative-frequency twin
+    freq = np.fft.rfftfreq(nfft, d=1.0 / fs)
+    return freq, spec
+
+
+def spectral_kurtosis(x: np.ndarray, fs: float, band: tuple[float, float], order: int = 4) -> float:
+    """Spectral kurtosis of the band-passed signal's complex envelope.
+
+    SK = E|c|^4 / (E|c|^2)^2 - 2, with c = hilbert(bandpass(x)).  SK is 0
+    for stationary Gaussian noise (and -1 for a pure tone); repetitive
+    impacts that ring in the band make it large.  Dimensionless.
+    """
+    c = _sig.hilbert(bandpass(x, fs, band, order=order))
+    p = np.abs(c) ** 2
+    # discard the ends, where filtfilt/Hilbert transients live
+    k = max(1, p.size // 50)
+    p = p[k:-k]
+    return float(np.mean(p * p) / np.mean(p) ** 2 - 2.0)
+
+
+def select_band(
+    x: np.ndarray,
+    fs: float,
+    min_bandwidth_hz: float,
+    min_low_hz: float | None = None,
+    levels: int = 4,
+    max_high_frac: float = 0.9,
+    order: int = 4,
+) -> tuple[tuple[float, float], list[tuple[float, float, float]]]:
+    """Pick the most impulsive band among a few candidates (simple kurtogram).
+
+    Candidate bands have widths fs/4, fs/8, ... (`levels` of them, only those
+    at least `min_bandwidth_hz` wide) and are placed with 50 % overlap from
+    `min_low_hz` up to ``max_high_frac * fs/2``.  Each is scored by
+    :func:`spectral_kurtosis`; the band with the largest score wins.
+
+    Parameters
+    ----------
+    x : array_like
+        Signal.
+    fs : float
+        Sampling rate in Hz.
+    min_bandwidth_hz : float
+        Smallest admissible bandwidth in Hz.  A band of width B centred on a
+        resonance passes envelope components up to about B/2, so B must be
+        at least twice the highest envelope line of interest.
+    min_low_hz : float or None
+        Lowest admissible lower band edge in Hz (keeps the fault lines
+        themselves and the shaft harmonics out of the band).  Default:
+        `min_bandwidth_hz` / 2.
+    levels : int
+        Number of bandwidth levels fs/4 ... fs/2^(levels+1).
+    max_high_frac : float
+        Upper band edges stay below this fraction of fs/2.
+
+    Returns
+    -------
+    band : (float, float)
+        Selected (low, high) in Hz.
+    table : list of (low_hz, high_hz, sk)
+        All candidates and their scores.
+    """
+    nyq = 0.5 * fs
+    top = max_high_frac * nyq
+    lo_min = 0.5 * min_bandwidth_hz if min_low_hz is None else float(min_low_hz)
+    table: list[tuple[float, float, float]] = []
+    for lev in range(levels):
+        bw = fs / 2.0 ** (lev + 2)
+        if bw < min_bandwidth_hz:
+            break
+        if lo_min + bw > top:
+            continue
+        starts = np.arange(lo_min, top - bw + 1e-9, bw / 2.0)
+        for lo in starts:
+            b = (float(lo), float(lo + bw))
+            table.append((b[0], b[1], spectral_kurtosis(x, fs, b, order=order)))
+    if not table:  # record too slowly sampled for any band: use everything above lo_min
+        b = (lo_min, top)
+        table.append((b[0], b[1], spectral_kurtosis(x, fs, b, order=order)))
+    best = max(table, key=lambda t: t[2])
+    return (best[0], best[1]), table
+
+
+# --------------------------------------------------------------------------
+# Peak search and fault families
+# --------------------------------------------------------------------------
+@dataclass
+class Line:
+    """One expected spectral line and what was found near it.
+
+    Attributes
+    ----------
+    label : str
+        E.g. "2xBPFI", "BPFI-fr", "1xfr".
+    kind : str
+        "harmonic" or "sideband".
+    expected_hz : float
+        Nominal frequency of the line, Hz (for sidebands: found harmonic
+        +- nominal offset).
+    found_hz : float
+        Frequency of the largest spectral value in the search window,
+        refined by parabolic interpolation of the log amplitude, Hz.
+    amplitude : float
+        Spectrum value at the peak bin (units of the envelope spectrum).
+    floor : float
+        Local noise floor: median of the spectrum in ``expected +- floor
+        half-width``, excluding the search window.
+    snr_db : float
+        20 log10(amplitude / floor).
+    tolerance_hz : float
+        Half-width of the search window, Hz.
+    centre_hz : float
+        Centre of the search window, Hz: for harmonics the slip-corrected
+        k * s * f (see :func:`comb_scale`), for sidebands equal to
+        `expected_hz`.
+    """
+
+    label: str
+    kind: str
+    expected_hz: float
+    found_hz: float
+    amplitude: float
+    floor: float
+    snr_db: float
+    tolerance_hz: float
+    centre_hz: float = float("nan")
+
+
+@dataclass
+class Candidate:
+    """A fault candidate: its lines and the combined indicator.
+
+    ``indicator_db`` is the mean SNR (dB) of the candidate's harmonic lines
+    (sidebands are reported but not averaged in); ``sideband_db`` the mean
+    SNR of the sidebands; ``scale`` the comb factor found by
+    :func:`comb_scale` (found / nominal frequency).  For "ball" it is the
+    larger of the BSF-based and the 2*BSF-based means; ``basis`` says which.
+    """
+
+    name: str
+    indicator_db: float
+    lines: list[Line] = field(default_factory=list)
+    basis: str = ""
+    sideband_db: float = float("nan")
+    scale: float = 1.0
+
+    def harmonics(self) -> list[Line]:
+        return [ln for ln in self.lines if ln.kind == "harmonic"]
+
+    def sidebands(self) -> list[Line]:
+        return [ln for ln in self.lines if ln.kind == "sideband"]
+
+
+@dataclass
+class Diagnosis:
+    """Result of :func:`diagnose`.
+
+    Attributes
+    ----------
+    classification : str
+        "inner race", "outer race", "ball" or "none".
+    threshold_db : float
+        Threshold the indicators were compared with.
+    candidates : dict[str, Candidate]
+        "shaft", "inner race", "outer race", "ball".
+    frequencies : FaultFrequencies
+        Nominal kinematic frequencies used.
+    fs : float
+        Sampling rate, Hz.
+    n_samples : int
+    resolution_hz : float
+        Bin spacing of the envelope spectrum.
+    band : (float, float) or None
+        Band-pass used before demodulation.
+    band_table : list
+        Candidate bands and spectral kurtosis (empty if band was given).
+    freq, spectrum : ndarray
+        The envelope spectrum (not included in :meth:`to_dict`).
+    """
+
+    classification: str
+    threshold_db: float
+    candidates: dict[str, Candidate]
+    frequencies: FaultFrequencies
+    fs: float
+    n_samples: int
+    resolution_hz: float
+    band: tuple[float, float] | None
+    squared: bool
+    band_table: list = field(default_factory=list)
+    freq: np.ndarray | None = field(default=None, repr=False)
+    spectrum: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def indicators(self) -> dict[str, float]:
+        """Indicator in dB per candidate."""
+        return {k: c.indicator_db for k, c in self.candidates.items()}
+
+    def line(self, candidate: str, label: str) -> Line:
+        """Look up a line by candidate and label, e.g. ("inner race", "1xBPFI")."""
+        for ln in self.candidates[candidate].lines:
+            if ln.label == label:
+                return ln
+        raise KeyError(f"{candidate!r} has no line {label!r}")
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable summary (without the spectrum arrays)."""
+
+        def f(v):
+            return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+
+        ff = asdict(self.frequencies)
+        ff["bsf2"] = self.frequencies.bsf2
+        return {
+            "classification": self.classification,
+            "threshold_db": self.threshold_db,
+            "indicators_db": {k: f(v) for k, v in self.indicators.items()},
+            "fault_frequencies_hz": ff,
+            "fs_hz": self.fs,
+            "n_samples": self.n_samples,
+            "resolution_hz": self.resolution_hz,
+            "band_hz": list(self.band) if self.band is not None else None,
+            "squared_envelope": self.squared,
+            "band_table": [
+                {"low_hz": lo, "high_hz": hi, "spectral_kurtosis": sk} for lo, hi, sk in self.band_table
+            ],
+            "candidates": {
+                k: {
+                    "indicator_db": f(c.indicator_db),
+                    "basis": c.basis,
+                    "sideband_db": f(c.sideband_db),
+                    "lines": [{kk: f(vv) for kk, vv in asdict(ln).items()} for ln in c.lines],
+                }
+                for k, c in self.candidates.items()
+            },
+        }
+
+
+def _halfwidth(f_hz: float, df: float, tol_hz: float, tol_rel: float, tol_bins: float) -> float:
+    return max(tol_hz, tol_rel * abs(f_hz), tol_bins * df)
+
+
+def find_line(
+    freq: np.ndarray,
+    amp: np.ndarray,
+    expected_hz: float,
+    tolerance_hz: float,
+    floor_halfwidth_hz: float,
+    label: str = "",
+    kind: str = "harmonic",
+) -> Line:
+    """Largest peak within ``expected_hz +- tolerance_hz`` and its local SNR.
+
+    Parameters
+    ----------
+    freq, amp : ndarray
+        Spectrum (uniform frequency grid in Hz starting at 0).
+    expected_hz : float
+        Centre of the search window, Hz.
+    tolerance_hz : float
+        Half-width of the search window, Hz (at least one bin is searched).
+    floor_halfwidth_hz : float
+        The floor is the median of `amp` over ``expected +- floor_halfwidth``
+        without the search window and without the two lowest bins (DC).
+        Note that `expected_hz` is the window centre; callers may overwrite
+        ``Line.expected_hz`` with the nominal frequency afterwards.
+    label, kind : str
+        Stored in the returned :class:`Line`.
+
+    Returns
+    -------
+    Line
+    """
+    df = freq[1] - freq[0]
+    n = freq.size
+    i0 = max(2, int(math.floor((expected_hz - tolerance_hz) / df)))
+    i1 = min(n - 1, int(math.ceil((expected_hz + tolerance_hz) / df)))
+    if i1 < i0:  # window outside the spectrum
+        nan = float("nan")
+        return Line(label, kind, expected_hz, nan, nan, nan, nan, tolerance_hz, expected_hz)
+    seg = amp[i0 : i1 + 1]
+    ip = i0 + int(np.argmax(seg))
+    a = float(amp[ip])
+    # parabolic interpolation of the log amplitude around the maximum bin
+    fpk = float(freq[ip])
+    if 0 < ip < n - 1 and amp[ip - 1] > 0 and amp[ip + 1] > 0 and a > 0:
+        la, lb, lc = np.log(amp[ip - 1]), np.log(a), np.log(amp[ip + 1])
+        den = la - 2 * lb + lc
+        if den < 0:
+            fpk += float(0.5 * (la - lc) / den) * df
+    floor = _floor(amp, df, expected_hz, tolerance_hz, floor_halfwidth_hz)
+    snr = 20.0 * math.log10(a / floor) if floor > 0 and a > 0 else float("nan")
+    return Line(label, kind, float(expected_hz), fpk, a, floor, snr, float(tolerance_hz), float(expected_hz))
+
+
+def _mean_db(lines: Iterable[Line]) -> float:
+    v = [ln.snr_db for ln in lines if math.isfinite(ln.snr_db)]
+    return float(np.mean(v)) if v else float("nan")
+
+
+def _floor(amp: np.ndarray, df: float, f_hz: float, excl_hw: float, floor_hw: float) -> float:
+    n = amp.size
+    j0 = max(2, int(math.floor((f_hz - floor_hw) / df)))
+    j1 = min(n - 1, int(math.ceil((f_hz + floor_hw) / df)))
+    e0, e1 = (f_hz - excl_hw) / df, (f_hz + excl_hw) / df
+    idx = np.arange(j0, j1 + 1)
+    idx = idx[(idx < e0) | (idx > e1)]
+    return float(np.median(amp[idx])) if idx.size >= 3 else float("nan")
+
+
+def comb_scale(
+    freq: np.ndarray,
+    amp: np.ndarray,
+    base_hz: float,
+    n_harmonics: int,
+    tol_rel: float = 0.01,
+    tol_hz: float = 0.0,
+    floor_halfwidth_hz: float | None = None,
+) -> float:
+    """Common frequency scale of a harmonic family (slip / speed-error estimate).
+
+    Finds the factor s in [1 - r, 1 + r], r = max(`tol_rel`, `tol_hz` /
+    `base_hz`), that maximises sum_k log(A_k(s) / floor_k), where A_k(s)
+    is the largest spectrum value within +-1 bin of k * s * `base_hz` and
+    floor_k the median floor around the nominal k * `base_hz`.  All
+    harmonics must move together, so a strong line of another family that
+    happens to lie near one harmonic cannot drag that harmonic alone, and
+    the noise-only score is lower than that of independent per-line
+    searches.  The grid step moves the highest harmonic by half a bin.
+
+    Returns
+    -------
+    float
+        The scale s (dimensionless; 1.0 if nothing can be evaluated).
+    """
+    from scipy.ndimage import maximum_filter1d
+
+    df = float(freq[1] - freq[0])
+    n = amp.size
+    ks = np.arange(1, n_harmonics + 1)
+    ks = ks[ks * base_hz * (1 + tol_rel) < freq[-1]]
+    if ks.size == 0 or base_hz <= 0:
+        return 1.0
+    r = max(tol_rel, tol_hz / base_hz)
+    fl_hw = floor_halfwidth_hz
+    floors = []
+    for k in ks:
+        f = k * base_hz
+        h = max(r * f, 1.5 * df)
+        floors.append(_floor(amp, df, f, h, fl_hw if fl_hw is not None else max(20 * df, 5 * h)))
+    floors = np.asarray(floors)
+    if not np.all(np.isfinite(floors) & (floors > 0)):
+        return 1.0
+    amax = maximum_filter1d(amp, size=3, mode="nearest")
+    step = 0.5 * df / (ks[-1] * base_hz)
+    grid = np.arange(1 - r, 1 + r + 0.5 * step, step) if r > 0 else np.array([1.0])
+    idx = np.clip(np.rint(np.outer(grid, ks * base_hz) / df).astype(int), 0, n - 1)
+    with np.errstate(divide="ignore"):
+        score = np.log(np.maximum(amax[idx], 1e-300) / floors).sum(axis=1)
+    # among equal scores prefer the one closest to the nominal speed
+    best = np.flatnonzero(score >= score.max() - 1e-12)
+    return float(grid[best[np.argmin(np.abs(grid[best] - 1.0))]])
+
+
+def analyse_families(
+    freq: np.ndarray,
+    amp: np.ndarray,
+    ff: FaultFrequencies,
+    n_harmonics: int = 3,
+    tol_hz: float = 0.0,
+    tol_rel: float = 0.01,
+    tol_bins: float = 1.5,
+    floor_halfwidth_hz: float | None = None,
+) -> dict[str, Candidate]:
+    """Search the fault families in an envelope spectrum.
+
+    Families (k = 1 .. `n_harmonics`):
+
+    * "shaft": k*f_r.
+    * "inner race": k*BPFI, each with sidebands at (found k*BPFI) +- f_r
+      (the defect rotates with the shaft through the load zone).
+    * "outer race": k*BPFO.
+    * "ball": k*BSF and k*(2 BSF), each 2 BSF harmonic with sidebands
+      +- FTF (the defective ball orbits with the cage).
+
+    Slip.  Real speeds (and, for the CWRU bearing, the effective geometry)
+    deviate from nominal by a fraction of a percent, and the deviation
+    scales with the harmonic number.  Each family's harmonics are therefore
+    searched as a rigid comb: :func:`comb_scale` finds the common factor s
+    within +- max(`tol_rel`, `tol_hz`/f) and each harmonic is then located
+    as the largest value within +- max(`tol_bins` bins, `tol_hz`) of
+    k * s * f.  Sidebands are searched around the *found* harmonic +- the
+    nominal offset, half-width max(`tol_hz`, `tol_rel` * offset, `tol_bins`
+    bins).
+
+    Indicator of a candidate = mean SNR (dB) over its harmonic lines; the
+    sideband mean is reported separately (`Candidate.sideband_db`).  For the
+    ball, the BSF-based and 2*BSF-based means are both computed and the
+    larger one is the indicator (`Candidate.basis`).
+
+    Parameters
+    ----------
+    freq, amp : ndarray
+        Envelope spectrum from :func:`envelope_spectrum`.
+    ff : FaultFrequencies
+        Nominal kinematic frequencies (Hz).
+    n_harmonics : int
+        Harmonics per family.
+    tol_hz, tol_rel, tol_bins : float
+        Search tolerance (see above).
+    floor_halfwidth_hz : float or None
+        Half-width of the band used for the noise floor.  Default:
+        max(20 bins, 0.5 f_r, 5 x the relative search half-width).  The
+        median ignores the few other lines that may fall into this band.
+
+    Returns
+    -------
+    dict[str, Candidate]
+        Keys "shaft", "inner race", "outer race", "ball".
+    """
+    df = float(freq[1] - freq[0])
+    fr = ff.shaft_hz
+    h_loc = max(tol_bins * df, tol_hz)
+
+    def flw(f):
+        if floor_halfwidth_hz is not None:
+            return float(floor_halfwidth_hz)
+        return max(20.0 * df, 0.5 * fr, 5.0 * tol_rel * f)
+
+    def family(base, name):
+        s = comb_scale(freq, amp, base, n_harmonics, tol_rel=tol_rel, tol_hz=tol_hz,
+                       floor_halfwidth_hz=floor_halfwidth_hz)
+        out = []
+        for k in range(1, n_harmonics + 1):
+            ln = find_line(freq, amp, k * s * base, h_loc, flw(k * base), label=f"{k}x{name}", kind="harmonic")
+            ln.expected_hz = k * base
+            out.append(ln)
+        return out, s
+
+    def sidebands(line, offset, oname):
+        out = []
+        h = _halfwidth(offset, df, tol_hz, tol_rel, tol_bins)
+        centre = line.found_hz if math.isfinite(line.found_hz) else line.centre_hz
+        for sgn, sy in ((-1, "-"), (1, "+")):
+            f = centre + sgn * offset
+            out.append(find_line(freq, amp, f, h, flw(f), label=f"{line.label}{sy}{oname}", kind="sideband"))
+        return out
+
+    def with_sidebands(lines, offset, oname):
+        out = []
+        for ln in lines:
+            out.append(ln)
+            out += sidebands(ln, offset, oname)
+        return out
+
+    cands: dict[str, Candidate] = {}
+    lines, s = family(fr, "fr")
+    cands["shaft"] = Candidate("shaft", _mean_db(lines), lines, basis="fr", scale=s)
+
+    lines, s = family(ff.bpfi, "BPFI")
+    c = Candidate("inner race", _mean_db(lines), with_sidebands(lines, fr, "fr"), basis="BPFI", scale=s)
+    c.sideband_db = _mean_db(c.sidebands())
+    cands["inner race"] = c
+
+    lines, s = family(ff.bpfo, "BPFO")
+    cands["outer race"] = Candidate("outer race", _mean_db(lines), lines, basis="BPFO", scale=s)
+
+    l1, s1 = family(ff.bsf, "BSF")
+    l2, s2 = family(ff.bsf2, "2BSF")
+    i1, i2 = _mean_db(l1), _mean_db(l2)
+    use2 = not (i1 > i2)  # NaN-safe preference for the impact rate 2*BSF
+    l2 = with_sidebands(l2, ff.ftf, "FTF")
+    c = Candidate("ball", i2 if use2 else i1, l1 + l2, basis="2BSF" if use2 else "BSF", scale=s2 if use2 else s1)
+    c.sideband_db = _mean_db([ln for ln in l2 if ln.kind == "sideband"])
+    cands["ball"] = c
+    return cands
+
+
+def classify(candidates: dict[str, Candidate], threshold_db: float) -> str:
+    """Strongest of the fault candidates if its indicator reaches `threshold_db`, else "none"."""
+    best, best_v = "none", -math.inf
+    for name in CANDIDATES:
+        v = candidates[name].indicator_db
+        if math.isfinite(v) and v > best_v:
+            best, best_v = name, v
+    return best if best_v >= threshold_db else "none"
+
+
+#: Default decision threshold on the candidate indicator, dB.  See `diagnose`.
+DEFAULT_THRESHOLD_DB = 12.0
+
+
+def diagnose(
+    x: np.ndarray,
+    fs: float,
+    shaft_hz: float,
+    geometry: BearingGeometry | str,
+    band: tuple[float, float] | str | None = "auto",
+    squared: bool = False,
+    window: str | tuple = "hann",
+    n_harmonics: int = 3,
+    tol_hz: float = 0.0,
+    tol_rel: float = 0.01,
+    tol_bins: float = 1.5,
+    floor_halfwidth_hz: float | None = None,
+    threshold_db: float = DEFAULT_THRESHOLD_DB,
+) -> Diagnosis:
+    """Envelope-spectrum diagnosis of a bearing vibration record.
+
+    Parameters
+    ----------
+    x : array_like
+        Vibration signal (acceleration; unit irrelevant, indicators are ratios).
+    fs : float
+        Sampling rate in Hz.
+    shaft_hz : float
+        Nominal shaft frequency f_r in Hz (rpm / 60).
+    geometry : BearingGeometry or str
+        Geometry or a key of :data:`BEARINGS`.
+    band : (float, float), "auto" or None
+        Band-pass before demodulation.  "auto" (default): :func:`select_band`
+        with minimum bandwidth ``2.4 * (n_harmonics * BPFI + f_r)`` (room
+        for the highest inner-race line and its sideband plus 20 %), lowest
+        edge at half that.  ``None``: no filter.
+    squared : bool
+        Squared envelope instead of envelope.
+    window : str or tuple
+        Window of the envelope spectrum.
+    n_harmonics : int
+        Harmonics per family.
+    tol_hz, tol_rel, tol_bins : float
+        Line search tolerance, see :func:`analyse_families`.  The default,
+        1 % of the line frequency or 1.5 bins, covers the speed error of
+        an induction motor whose nominal speed is known to ~1 %.
+    floor_halfwidth_hz : float or None
+        See :func:`analyse_families`.
+    threshold_db : float
+        Decision threshold on the indicators, dB.
+
+    Returns
+    -------
+    Diagnosis
+
+    Notes
+    -----
+    Decision rule: the fault candidate ("inner race", "outer race",
+    "ball") with the largest indicator is reported if that indicator is at
+    least `threshold_db`; otherwise "none".  The shaft family is reported
+    but never a fault class.
+
+    Why 12 dB.  The indicator is the mean over the harmonics of
+    (largest value near the comb line) / (median floor).  For noise, the
+    envelope-spectrum magnitudes are roughly Rayleigh distributed, so the
+    largest of n bins relative to the median is typically
+    sqrt(-ln(1 - 2^(-1/n)) / ln 2): 4.7 dB for n = 5 and 7.4 dB for n = 32;
+    the comb search over +-1 % adds a few more trials.  Measured on white
+    noise (30 seeds each; 12 kHz x 10 s with 6205-2RS, 20 kHz x 0.6 s and
+    x 1.2 s with 61901), the noise-only indicators average 4-7 dB, their
+    95th percentile is <= 8 dB and the largest seen is 9.7 dB.  The seeded
+    faults give 42 dB (CWRU 106, inner race) and 54 dB (CWRU 130, outer
+    race); synthetic impulse trains with a burst-to-noise ratio of 2:1 give
+    about 20 dB, of 1:1 about 12-15 dB.  12 dB leaves > 2 dB above the
+    worst noise case.  The squared envelope gave indicators within ~3 dB
+    of the plain envelope on the CWRU records, so the same threshold is
+    used for it.
+
+    Known coincidence: for the 6205 bearing 2*BPFI = 10.83 f_r and
+    3*BPFO = 10.75 f_r lie only 0.7 % apart, so a strong line of one family
+    is partly picked up by the other within the 1 % tolerance; this raises
+    the losing candidate's indicator (e.g. CWRU 130: inner race 26 dB next
+    to outer race 54 dB) but does not change the ranking.
+    """
+    geo = BEARINGS[geometry] if isinstance(geometry, str) else geometry
+    x = np.asarray(x, dtype=float).ravel()
+    ff = fault_frequencies(geo, shaft_hz)
+    table: list = []
+    if isinstance(band, str):
+        if band != "auto":
+            raise ValueError("band must be (low, high), 'auto' or None")
+        bw_min = 2.4 * (n_harmonics * ff.bpfi + ff.shaft_hz)
+        band, table = select_band(x, fs, min_bandwidth_hz=bw_min)
+    freq, amp = envelope_spectrum(x, fs, band=band, squared=squared, window=window)
+    cands = analyse_families(
+        freq, amp, ff, n_harmonics=n_harmonics, tol_hz=tol_hz, tol_rel=tol_rel,
+        tol_bins=tol_bins, floor_halfwidth_hz=floor_halfwidth_hz,
+    )
+    return Diagnosis(
+        classification=classify(cands, threshold_db),
+        threshold_db=float(threshold_db),
+        candidates=cands,
+        frequencies=ff,
+        fs=float(fs),
+        n_samples=int(x.size),
+        resolution_hz=float(freq[1] - freq[0]),
+        band=None if band is None else (float(band[0]), float(band[1])),
+        squared=bool(squared),
+        band_table=table,
+        freq=freq,
+        spectrum=amp,
+    )
+
+
+# --------------------------------------------------------------------------
+# CWRU data
+# --------------------------------------------------------------------------
+CWRU_FS = 12000.0  # Hz
+
+
+def load_cwru_mat(path: str | Path) -> dict:
+    """Read a CWRU bearing-data-center .mat file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    dict
+        ``{"DE": ndarray, "FE": ndarray, "BA": ndarray, "rpm": float or None,
+        "fs": 12000.0, "keys": {"DE": "X106_DE_time", ...}}``; channels that
+        are missing are absent.  Signals are 1-D float arrays in g.  Keys
+        are matched by suffix (``*_DE_time``, ``*RPM``), because the record
+        number in the key need not match the file name.  If a file holds
+        several records' channels, the one whose number matches the file
+        name is preferred, else the first in sorted order.
+    """
+    from scipy.io import loadmat
+
+    path = Path(path)
+    m = loadmat(str(path))
+    keys = sorted(k for k in m if not k.startswith("__"))
+    stem_num = "".join(ch for ch in path.stem.split("_")[0] if ch.isdigit())[:3]
+    out: dict = {"fs": CWRU_FS, "keys": {}, "rpm": None, "all_keys": keys}
+
+    def pick(cands):
+        pref = [k for k in cands if k.startswith(f"X{stem_num}")]
+        return (pref or cands)[0] if cands else None
+
+    for ch in ("DE", "FE", "BA"):
+        k = pick([k for k in keys if k.endswith(f"_{ch}_time")])
+        if k is not None:
+            out[ch] = np.asarray(m[k], dtype=float).ravel()
+            out["keys"][ch] = k
+    k = pick([k for k in keys if k.upper().endswith("RPM")])
+    if k is not None:
+        out["rpm"] = float(np.asarray(m[k]).ravel()[0])
+        out["keys"]["rpm"] = k
+    return out

@@ -1,0 +1,150 @@
+"""Tests for the `ambex diagnose` subcommand (ambex.diagnose_cmd)."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+try:
+    import ambex  # noqa: F401
+except ImportError:  # package not installed: use the source tree
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "harness"))
+
+from ambex import diagnose_cmd  # noqa: E402
+from ambex.diagnosis import BEARINGS, fault_frequencies  # noqa: E402
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(prog="ambex diagnose")
+    diagnose_cmd.add_arguments(p)
+    return p.parse_args([str(a) for a in argv])
+
+
+def cwru_106() -> Path:
+    env = os.environ.get("AMBEX_CWRU_DIR")
+    for d in ([Path(env)] if env else []) + [Path(__file__).resolve().parents[1].parent / "shared" / "data" / "cwru"]:
+        if (d / "106_1.mat").is_file():
+            return d / "106_1.mat"
+    pytest.skip("CWRU record 106_1.mat not found (looked in $AMBEX_CWRU_DIR and ../shared/data/cwru)")
+
+
+FS = 20_000.0
+FR = 30.0
+
+
+def write_csv(path: Path, duration=0.6, sidecar=True, seed=0) -> Path:
+    """Synthetic inner-race pedestal signal: 3 kHz bursts at BPFI, modulated at f_r, plus noise."""
+    ff = fault_frequencies(BEARINGS["61901"], FR)
+    rng = np.random.default_rng(seed)
+    n = int(FS * duration)
+    t = np.arange(n) / FS
+    x = np.zeros(n)
+    tt = np.arange(int(0.012 * FS)) / FS
+    burst = np.exp(-tt / 1.5e-3) * np.sin(2 * np.pi * 3000.0 * tt)
+    for t0 in np.arange(0.0, duration, 1.0 / ff.bpfi):
+        i = int(round(t0 * FS))
+        seg = (1 + 0.5 * np.cos(2 * np.pi * FR * t0)) * burst[: n - i]
+        x[i : i + seg.size] += seg
+    x += 0.5 * rng.standard_normal(n)
+    other = rng.standard_normal(n)
+    t_offset = 0.6  # results usually start after a settling time
+    np.savetxt(path, np.column_stack([t + t_offset, other, x]), delimiter=",",
+               header="time,Shaft.omega,BearingPedestal.a_p_y", comments="", fmt="%.9g")
+    if sidecar:
+        path.with_suffix(".json").write_text(json.dumps({"parameters": {"shaft_speed_rpm": 60 * FR}}))
+    return path
+
+
+def test_cwru_mat(tmp_path, capsys):
+    js, png = tmp_path / "r.json", tmp_path / "r.png"
+    rc = diagnose_cmd.run(parse([cwru_106(), "--json", js, "--png", png]))
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "inner race" in out and "X106_DE_time" in out and "1772 rpm" in out
+    d = json.loads(js.read_text())
+    assert d["classification"] == "inner race"
+    assert d["input"]["signal"] == "X106_DE_time" and d["input"]["rpm"] == 1772.0
+    assert d["fs_hz"] == 12000.0
+    assert png.stat().st_size > 10_000
+
+
+def test_cwru_mat_other_channel_and_window(tmp_path, capsys):
+    js = tmp_path / "r.json"
+    rc = diagnose_cmd.run(parse([cwru_106(), "--signal", "X106_FE_time", "--t-start", 1, "--t-stop", 5,
+                                 "--band", "2000,5000", "--json", js]))
+    assert rc == 0
+    d = json.loads(js.read_text())
+    assert d["input"]["signal"] == "X106_FE_time"
+    assert d["n_samples"] == pytest.approx(4 * 12000, abs=2)
+    assert d["band_hz"] == [2000.0, 5000.0]
+    assert d["classification"] == "inner race"
+
+
+def test_mat_missing_signal_lists_keys(capsys):
+    rc = diagnose_cmd.run(parse([cwru_106(), "--signal", "nope"]))
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "X106_DE_time" in err and "X106_FE_time" in err
+
+
+def test_csv_with_sidecar(tmp_path, capsys):
+    csv = write_csv(tmp_path / "results.csv")
+    js, png = tmp_path / "d.json", tmp_path / "d.png"
+    rc = diagnose_cmd.run(parse([csv, "--json", js, "--png", png]))
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    d = json.loads(js.read_text())
+    assert d["input"]["signal"] == "BearingPedestal.a_p_y"
+    assert d["input"]["rpm"] == 1800.0 and "sidecar" in d["input"]["rpm_source"]
+    assert d["fs_hz"] == pytest.approx(FS, rel=1e-6)
+    assert d["resolution_hz"] == pytest.approx(FS / 12000)
+    assert d["classification"] == "inner race"
+    line = next(ln for ln in d["candidates"]["inner race"]["lines"] if ln["label"] == "1xBPFI")
+    assert abs(line["found_hz"] - 176.5) <= d["resolution_hz"]
+    assert png.is_file()
+
+
+def test_csv_time_window_and_geometry(tmp_path):
+    csv = write_csv(tmp_path / "results.csv", duration=1.2)
+    js = tmp_path / "d.json"
+    # 61901 given explicitly as N,d_mm,D_mm,alpha_deg; window 0.6 s of the 1.2 s record (time starts at 0.6 s)
+    rc = diagnose_cmd.run(parse([csv, "--geometry", "10,3.18,18,0", "--rpm", 1800, "--t-start", 1.2,
+                                 "--t-stop", 1.8, "--json", js]))
+    assert rc == 0
+    d = json.loads(js.read_text())
+    assert d["n_samples"] == pytest.approx(0.6 * FS, abs=2)
+    assert d["fault_frequencies_hz"]["bpfi"] == pytest.approx(176.5, abs=0.05)
+    assert d["classification"] == "inner race"
+
+
+def test_csv_without_rpm_fails(tmp_path, capsys):
+    csv = write_csv(tmp_path / "results.csv", sidecar=False)
+    rc = diagnose_cmd.run(parse([csv]))
+    assert rc == 2
+    assert "--rpm" in capsys.readouterr().err
+
+
+def test_csv_missing_signal_lists_columns(tmp_path, capsys):
+    csv = write_csv(tmp_path / "results.csv")
+    rc = diagnose_cmd.run(parse([csv, "--signal", "Foo.bar"]))
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "BearingPedestal.a_p_y" in err and "Shaft.omega" in err
+
+
+@pytest.mark.parametrize("extra", [["--band", "5,x"], ["--band", "3000,1000"], ["--geometry", "10,18,3.18,0"],
+                                   ["--t-start", "100"]])
+def test_bad_options(tmp_path, capsys, extra):
+    csv = write_csv(tmp_path / "results.csv")
+    assert diagnose_cmd.run(parse([csv, *extra])) == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_missing_file(tmp_path, capsys):
+    assert diagnose_cmd.run(parse([tmp_path / "nothing.csv"])) == 2
+    assert "no such file" in capsys.readouterr().err
