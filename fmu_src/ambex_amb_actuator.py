@@ -2,11 +2,9 @@
 
 Stateless and algebraic: every output follows from the inputs at the same instant (direct feedthrough).
 """
-import math
-
 from ambex_fmukit import Fmi2Slave
 from ambex_model.amb import amb_forces
-from ambex_model.parameters import AmbParameters, MU_0
+from ambex_model.parameters import AMB_DEFAULTS as D0, amb_from_named
 
 INPUTS = ("i1", "i2", "dx", "dy")
 
@@ -18,11 +16,11 @@ class AmbActuator(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         P = self.parameter
-        P("s", 0.28e-3, "Nominal air gap s (Table 1)", "m", display_unit="mm", positive=True)
-        P("A", 2.0e-4, "Pole face area A (Table 1)", "m2", positive=True)
-        P("n_a", 240, "Windings of a coil n_a (Table 1)", type="Integer", min=1)
-        P("beta", math.radians(22.5), "Half angle between two poles beta (Table 1)", "rad", display_unit="deg")
-        P("mu_0", MU_0, "Vacuum permeability mu_0", "H/m", positive=True)
+        P("s", D0["s"], "Nominal air gap s (Table 1)", "m", display_unit="mm", positive=True)
+        P("A", D0["A"], "Pole face area A (Table 1)", "m2", positive=True)
+        P("n_a", D0["n_a"], "Windings of a coil n_a (Table 1)", type="Integer", min=1)
+        P("beta", D0["beta"], "Half angle between two poles beta (Table 1)", "rad", display_unit="deg")
+        P("mu_0", D0["mu_0"], "Vacuum permeability mu_0", "H/m", positive=True)
         self.input("i1", 0.0, "Coil current of magnet 1", "A")
         self.input("i2", 0.0, "Coil current of magnet 2", "A")
         self.input("dx", 0.0, "Rotor-stator displacement x_s - x_p", "m", display_unit="um")
@@ -37,14 +35,18 @@ class AmbActuator(Fmi2Slave):
         self._amb = None
 
     def initialize(self):
-        self._amb = AmbParameters(self.s, self.A, self.n_a, self.beta, self.mu_0)
-        self._amb.check()
+        self._amb = amb_from_named({name: getattr(self, name) for name in D0})
         self._evaluate()
 
     def on_set(self, names):
-        if self.initialized or any(n in INPUTS for n in names):
-            if self._amb is not None:
-                self._evaluate()
+        if not self.initialized and not all(n in INPUTS for n in names):
+            self._amb = None  # a parameter changed during initialization: rebuilt when it ends
+            try:
+                self.initialize()
+            except Exception:
+                return
+        if self._amb is not None:
+            self._evaluate()
 
     def on_state_restored(self):
         if self.initialized:

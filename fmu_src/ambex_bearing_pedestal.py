@@ -10,11 +10,9 @@ from ambex_fmukit import Fmi2Slave
 from ambex_model import dynamics as dyn
 from ambex_model.defects import dent_arc, dent_depth
 from ambex_model.kinematics import fault_frequencies
-from ambex_model.parameters import (BearingGeometry, Defect, DefectKind, ParameterError, PlantParameters,
-                                    require)
+from ambex_model.parameters import PLANT_DEFAULTS as D0, BearingGeometry, plant_from_named
 
 NO_AMB = np.zeros(0)
-RPM = 2.0 * math.pi / 60.0
 
 
 class BearingPedestal(Fmi2Slave):
@@ -25,26 +23,26 @@ class BearingPedestal(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         P = self.parameter
-        P("n_balls", 10, "Number of balls N (Table 2)", type="Integer", min=3)
-        P("R", 10.59e-3, "Outer race radius R (Table 2)", "m", display_unit="mm", positive=True)
-        P("r", 7.41e-3, "Inner race radius r (Table 2)", "m", display_unit="mm", positive=True)
-        P("d_b", 3.18e-3, "Ball diameter d_b (Table 2)", "m", display_unit="mm", positive=True)
-        P("D", 18e-3, "Pitch diameter D (Table 2)", "m", display_unit="mm", positive=True)
-        P("alpha", 0.0, "Contact angle alpha (Table 2); enters eq. (27) only", "rad", display_unit="deg")
-        P("K_b", 2.14e9, "Hertz contact stiffness K_b, eq. (4) (Table 2)", "N/m1.5", positive=True)
-        P("r_0", 3e-6, "Radial clearance r_0, eq. (1) (Table 2)", "m", display_unit="um", min=0.0)
-        P("m_s", 1.2, "Mass of shaft and inner race m_s (Table 2)", "kg", positive=True)
-        P("c_s", 200.0, "Bearing damping c_s, eqs. (18)-(19) (Table 2)", "N.s/m", min=0.0)
-        P("m_p", 2.0, "Pedestal mass m_p (Table 2)", "kg", positive=True)
-        P("K_p", 1.5e7, "Pedestal stiffness K_p (Table 2)", "N/m", positive=True)
-        P("c_p", 3000.0, "Pedestal damping c_p (Table 2)", "N.s/m", min=0.0)
-        P("g", 9.81, "Gravitational acceleration, acting in -y", "m/s2")
-        P("dent_length", 0.2e-3, "Length l of the inner-race dent, eqs. (9)-(10); 0 = healthy bearing", "m",
+        P("n_balls", D0["n_balls"], "Number of balls N (Table 2)", type="Integer", min=3)
+        P("R", D0["R"], "Outer race radius R (Table 2)", "m", display_unit="mm", positive=True)
+        P("r", D0["r"], "Inner race radius r (Table 2)", "m", display_unit="mm", positive=True)
+        P("d_b", D0["d_b"], "Ball diameter d_b (Table 2)", "m", display_unit="mm", positive=True)
+        P("D", D0["D"], "Pitch diameter D (Table 2)", "m", display_unit="mm", positive=True)
+        P("alpha", D0["alpha"], "Contact angle alpha (Table 2); enters eq. (27) only", "rad", display_unit="deg")
+        P("K_b", D0["K_b"], "Hertz contact stiffness K_b, eq. (4) (Table 2)", "N/m1.5", positive=True)
+        P("r_0", D0["r_0"], "Radial clearance r_0, eq. (1) (Table 2)", "m", display_unit="um", min=0.0)
+        P("m_s", D0["m_s"], "Mass of shaft and inner race m_s (Table 2)", "kg", positive=True)
+        P("c_s", D0["c_s"], "Bearing damping c_s, eqs. (18)-(19) (Table 2)", "N.s/m", min=0.0)
+        P("m_p", D0["m_p"], "Pedestal mass m_p (Table 2)", "kg", positive=True)
+        P("K_p", D0["K_p"], "Pedestal stiffness K_p (Table 2)", "N/m", positive=True)
+        P("c_p", D0["c_p"], "Pedestal damping c_p (Table 2)", "N.s/m", min=0.0)
+        P("g", D0["g"], "Gravitational acceleration, acting in -y", "m/s2")
+        P("dent_length", D0["dent_length"], "Length l of the inner-race dent, eqs. (9)-(10); 0 = healthy bearing", "m",
           display_unit="mm", min=0.0)
-        P("dent_phase", 0.0, "Angle of the dent's centre at t = 0, measured like the ball angles of eq. (2)",
+        P("dent_phase", D0["dent_phase"], "Angle of the dent's centre at t = 0, measured like the ball angles of eq. (2)",
           "rad", display_unit="deg")
-        P("shaft_speed", 1800.0, "Shaft speed omega_s", "rpm", min=0.0)
-        P("F_u", 0.0, "Unbalance force amplitude F_u, eqs. (18)-(19) (no value in the paper)", "N")
+        P("shaft_speed", D0["shaft_speed"], "Shaft speed omega_s", "rpm", min=0.0)
+        P("F_u", D0["F_u"], "Unbalance force amplitude F_u, eqs. (18)-(19) (no value in the paper)", "N")
         P("h_max", 5e-6, "Largest internal RK4 step; a communication step is split into equal steps no longer "
           "than this", "s", display_unit="ms", positive=True)
         for name, what in (("x_s0", "Initial horizontal shaft position"), ("y_s0", "Initial vertical shaft position"),
@@ -95,23 +93,21 @@ class BearingPedestal(Fmi2Slave):
             return math.nan, math.nan
         return dent_depth(0.5 * self.d_b, l), dent_arc(self.r, l)
 
-    def _plant(self) -> PlantParameters:
-        geometry = self._geometry()
-        geometry.check()
-        require(self.dent_length < geometry.ball_diameter_m, "dent_length", self.dent_length,
-                f"0 <= dent_length < d_b = {geometry.ball_diameter_m!r} m",
-                "a dent longer than the ball diameter has no bottom the ball can reach, eq. (9)")
-        depth, arc = self._dent()
-        defects = (Defect(DefectKind.INNER_RACE, depth, arc, self.dent_phase),) if self.dent_length > 0 else ()
-        plant = PlantParameters(geometry, self.K_b, self.r_0, self.m_s, self.c_s, self.m_p, self.K_p, self.c_p,
-                                self.g, self.shaft_speed * RPM, self.F_u, defects)
-        plant.check()
-        return plant
+    def _plant(self):
+        return plant_from_named({name: getattr(self, name) for name in D0})
 
     def initialize(self):
         self._pack()
         self.y = np.array([self.x_s0, self.y_s0, self.x_p0, self.y_p0, 0.0, 0.0, 0.0, 0.0])
         self._advance(self.time, 0, 0.0)
+
+    def on_set(self, names):
+        if not self.initialized:
+            # Outputs read during initialization follow the start values set so far.
+            try:
+                self.initialize()
+            except Exception:
+                pass  # reported when initialization ends
 
     def _pack(self):
         plant = self._plant()

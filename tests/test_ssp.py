@@ -22,7 +22,7 @@ from ambex.structure import Component, Connection, DefaultExperiment, SystemStru
 from ambex import ssp as ssp_mod
 from ambex.ssp import read_system, write_ssd, write_ssp
 
-pythonfmu = pytest.importorskip("pythonfmu")
+pytest.importorskip("pythonfmu")
 
 TAG = uuid.uuid4().hex[:8]
 
@@ -427,10 +427,17 @@ def test_unit_without_definition_warns(fmus, tmp_path):
 
 
 # ------------------------------------------------------------------ libcosim
-cosim_interop = pytest.importorskip("ambex.cosim_interop")
-pytest.importorskip("libcosimpy")
+try:
+    import libcosimpy  # noqa: F401
+    _HAVE_LIBCOSIM = True
+except ImportError:  # optional test dependency
+    _HAVE_LIBCOSIM = False
+from ambex import cosim_interop  # noqa: E402  (imports libcosimpy lazily)
+
+needs_libcosim = pytest.mark.skipif(not _HAVE_LIBCOSIM, reason="libcosimpy not installed")
 
 
+@needs_libcosim
 def test_libcosim_source_gain(fmus, tmp_path):
     s = SystemStructure("sg", [Component("source", fmus["Source"]), Component("gain", fmus["Gain"]),
                                Component("ramp", fmus["Ramp"]), Component("gain2", fmus["Gain"])],
@@ -477,6 +484,7 @@ def _jacobi_reference(n: int, h: float, p: dict) -> dict[str, np.ndarray]:
     return {k: np.array(v) for k, v in out.items()}
 
 
+@needs_libcosim
 def test_libcosim_default_system_is_jacobi(fmus, tmp_path):
     system = _default_system(fmus, DefaultExperiment(0.0, 0.01, 1e-3))
     p = write_ssp(system, tmp_path / "default.ssp")

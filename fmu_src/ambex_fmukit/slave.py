@@ -52,6 +52,7 @@ class AmbexSlave(_PythonFmuSlave):
         self.specs: dict[str, VarSpec] = {}
         self._spec_by_vr: dict[int, VarSpec] = {}
         self._real_getters: dict[int, Any] = {}
+        self._computed: set[str] = set()  # variables read through a getter, not an attribute
         self.time = 0.0
         self.initialized = False
 
@@ -74,6 +75,8 @@ class AmbexSlave(_PythonFmuSlave):
         cls = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[type]
         if start is not None and getter is None:
             setattr(self, name, start)
+        if getter is not None:
+            self._computed.add(name)
         var = cls(name, causality=Fmi2Causality[causality], variability=Fmi2Variability[variability],
                   description=description, getter=getter,
                   initial=Fmi2Initial[initial] if initial else None)
@@ -111,36 +114,54 @@ class AmbexSlave(_PythonFmuSlave):
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
         raise ModelError(message)
 
-    def _guarded(self, what: str, func, *args):
+    def _guarded(self, what: str, func, *args, fallback=None):
+        """Run an FMI entry point so that no exception reaches pythonfmu.
+
+        pythonfmu 0.7.0 turns a Python exception into fmi2Fatal and, after the second one in an instance,
+        crashes the host (use after free in its error path). So errors are logged, never raised: a logged
+        Error becomes fmi2Error and a logged Fatal fmi2Fatal in the status shim. `fallback` is returned
+        instead of the result.
+        """
         try:
             return func(*args)
         except ModelError:
-            raise
+            return fallback  # already logged by fail()
         except ValueError as exc:  # a ParameterError from the physics: the input was wrong
-            self.fail(f"{what}: {exc}")
+            self.log(f"{self.instance_name}: {what}: {exc}", Fmi2Status.error)
         except Exception as exc:  # a bug: say so loudly, with the traceback, as fatal
             self.log(f"{self.instance_name}: internal error in {what}: {exc!r}\n{traceback.format_exc()}",
                      Fmi2Status.fatal)
-            raise
+        return fallback
 
     # ------------------------------------------------------------------ FMI entry points
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
 
     def enter_initialization_mode(self):
-        pass
+        # Importers (libcosim among them) read outputs in initialization mode to spread initial values, so
+        # they must already follow from the start values; a bad value is reported when initialization ends.
+        try:
+            self.initialize()
+        except Exception:
+            pass
 
     def exit_initialization_mode(self):
-        self._guarded("exitInitializationMode", self.initialize)
-        self.initialized = True
+        def finish():
+            self.initialize()
+            self.initialized = True
+        self._guarded("exitInitializationMode", finish)
 
     def initialize(self) -> None:
         """Check the parameters together and compute what follows from them (override)."""
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        return self._guarded("doStep", self._do_step, current_time, step_size)
+        # False (fmi2Discard, or fmi2Error with the logged message) keeps a failed step visible even to
+        # an importer that bypasses the status shim.
+        return self._guarded("doStep", self._do_step, current_time, step_size, fallback=False)
 
     def _do_step(self, current_time: float, step_size: float) -> bool:
+        if not self.initialized:
+            self.fail("doStep before initialization ended successfully (see the earlier error)")
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.fail(f"communication step size = {step_size!r} s is outside its allowed range: > 0 s")
         if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
@@ -155,10 +176,14 @@ class AmbexSlave(_PythonFmuSlave):
 
     def get_real(self, vrs):
         try:
-            getters = [self._real_getters[vr] for vr in vrs]
+            return [float(self._real_getters[vr]()) for vr in vrs]
         except KeyError as exc:
-            self.fail(f"fmi2GetReal: no Real variable has valueReference {exc.args[0]}")
-        return self._guarded("fmi2GetReal", lambda: [float(g()) for g in getters])
+            self.log(f"{self.instance_name}: fmi2GetReal: no Real variable has valueReference {exc.args[0]}",
+                     Fmi2Status.error)
+        except Exception as exc:
+            self.log(f"{self.instance_name}: internal error in fmi2GetReal: {exc!r}\n{traceback.format_exc()}",
+                     Fmi2Status.fatal)
+        return [math.nan] * len(vrs)
 
     def _set(self, vrs, values, kind: str):
         for vr, value in zip(vrs, values):
@@ -215,7 +240,28 @@ class AmbexSlave(_PythonFmuSlave):
         self._guarded("fmi2SetBoolean", self._set, vrs, [bool(v) for v in values], "Boolean")
 
     def set_string(self, vrs, values):
-        self.fail("this FMU has no String variables")
+        self._guarded("fmi2SetString", self.fail, "this FMU has no String variables")
+
+    def _get_typed(self, vrs, kind: str, convert, fallback):
+        def read():
+            out = []
+            for vr in vrs:
+                spec = self._spec_by_vr.get(vr)
+                if spec is None or spec.type != kind:
+                    self.fail(f"fmi2Get{kind}: no {kind} variable has valueReference {vr}")
+                out.append(convert(getattr(self, spec.name) if spec.name not in self._computed else
+                                   self.vars[vr].getter()))
+            return out
+        return self._guarded(f"fmi2Get{kind}", read, fallback=[fallback] * len(vrs))
+
+    def get_integer(self, vrs):
+        return self._get_typed(vrs, "Integer", int, 0)
+
+    def get_boolean(self, vrs):
+        return self._get_typed(vrs, "Boolean", bool, False)
+
+    def get_string(self, vrs):
+        return self._guarded("fmi2GetString", self.fail, "this FMU has no String variables", fallback=[""] * len(vrs))
 
     # ------------------------------------------------------------------ FMU state
     def _state_names(self) -> list[str]:
@@ -231,7 +277,8 @@ class AmbexSlave(_PythonFmuSlave):
     def _set_fmu_state(self, state):
         def restore():
             if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
-                self.fail("fmi2SetFMUstate: not an ambex FMU state")
+                reason = state.get("reason", "") if isinstance(state, dict) else ""
+                self.fail(f"fmi2SetFMUstate: not an ambex FMU state {reason}".strip())
             if state.get("model") != self.modelName:
                 self.fail(f"fmi2SetFMUstate: the state belongs to {state.get('model')!r}, not {self.modelName!r}")
             for name, value in state["values"].items():
@@ -257,7 +304,10 @@ class AmbexSlave(_PythonFmuSlave):
             if "__ndarray__" in d:
                 return np.array(d["__ndarray__"], dtype=d["dtype"]).reshape(d["shape"])
             return d
-        return json.loads(bytes(data).decode("utf-8"), object_hook=decode)
+        try:
+            return json.loads(bytes(data).decode("utf-8"), object_hook=decode)
+        except Exception as exc:  # refused by fmi2SetFMUstate with this reason, not raised here
+            return {"format": "unreadable", "reason": repr(exc)}
 
     # ------------------------------------------------------------------ modelDescription
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
@@ -285,7 +335,9 @@ class AmbexSlave(_PythonFmuSlave):
                 base = {k: str(v) for k, v in exponents.items()}
                 if factor != 1.0:
                     base["factor"] = repr(factor)
-                SubElement(unit, "BaseUnit", base)
+                # An empty BaseUnit would claim "dimensionless"; a unit FMI cannot express gets none.
+                if base or name == "1":
+                    SubElement(unit, "BaseUnit", base)
                 for dname, dfactor in displays.items():
                     SubElement(unit, "DisplayUnit", name=dname, factor=repr(dfactor))
             root.insert(insert_at, unit_defs)

@@ -47,6 +47,19 @@ def require_non_negative(name: str, value, unit: str = "") -> None:
     require(_finite(value) and value >= 0, name, value, f">= 0 {unit}".strip())
 
 
+# The paper's values (Tables 1 and 2) under the names the FMUs use for them; the single source of the
+# defaults of the dataclasses below, of the FMUs' start values and of the monolithic reference.
+PLANT_DEFAULTS: dict[str, float | int] = {
+    "n_balls": 10, "R": 10.59e-3, "r": 7.41e-3, "d_b": 3.18e-3, "D": 18e-3, "alpha": 0.0,
+    "K_b": 2.14e9, "r_0": 3e-6, "m_s": 1.2, "c_s": 200.0, "m_p": 2.0, "K_p": 1.5e7, "c_p": 3000.0,
+    "g": STANDARD_GRAVITY, "dent_length": 0.2e-3, "dent_phase": 0.0, "shaft_speed": 1800.0, "F_u": 0.0,
+}
+AMB_DEFAULTS: dict[str, float | int] = {
+    "s": 0.28e-3, "A": 2.0e-4, "n_a": 240, "beta": math.radians(22.5), "mu_0": MU_0,
+}
+RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+
+
 class DefectKind(IntEnum):
     """Where a localized defect sits; the value is what the compiled kernel sees."""
 
@@ -71,12 +84,12 @@ class Defect:
 class BearingGeometry:
     """Geometry of a deep-groove ball bearing; defaults: the paper's 61901 (Table 2)."""
 
-    n_balls: int = 10
-    outer_race_radius_m: float = 10.59e-3  # R
-    inner_race_radius_m: float = 7.41e-3  # r
-    ball_diameter_m: float = 3.18e-3  # d_b
-    pitch_diameter_m: float = 18e-3  # D
-    contact_angle_rad: float = 0.0  # alpha
+    n_balls: int = PLANT_DEFAULTS["n_balls"]
+    outer_race_radius_m: float = PLANT_DEFAULTS["R"]
+    inner_race_radius_m: float = PLANT_DEFAULTS["r"]
+    ball_diameter_m: float = PLANT_DEFAULTS["d_b"]
+    pitch_diameter_m: float = PLANT_DEFAULTS["D"]
+    contact_angle_rad: float = PLANT_DEFAULTS["alpha"]
 
     def check(self) -> None:
         require(isinstance(self.n_balls, int) and self.n_balls >= 3, "n_balls", self.n_balls,
@@ -101,16 +114,16 @@ class PlantParameters:
     """
 
     geometry: BearingGeometry = field(default_factory=BearingGeometry)
-    contact_stiffness: float = 2.14e9  # K_b [N/m^1.5]
-    radial_clearance_m: float = 3e-6  # r_0
-    shaft_mass_kg: float = 1.2  # m_s
-    bearing_damping: float = 200.0  # c_s [N s/m]
-    pedestal_mass_kg: float = 2.0  # m_p
-    pedestal_stiffness: float = 1.5e7  # K_p [N/m]
-    pedestal_damping: float = 3000.0  # c_p [N s/m]
-    gravity: float = STANDARD_GRAVITY  # g [m/s2]
-    shaft_speed_rad_s: float = 1800 * 2 * math.pi / 60  # omega_s
-    unbalance_force_n: float = 0.0  # F_u
+    contact_stiffness: float = PLANT_DEFAULTS["K_b"]  # [N/m^1.5]
+    radial_clearance_m: float = PLANT_DEFAULTS["r_0"]
+    shaft_mass_kg: float = PLANT_DEFAULTS["m_s"]
+    bearing_damping: float = PLANT_DEFAULTS["c_s"]  # [N s/m]
+    pedestal_mass_kg: float = PLANT_DEFAULTS["m_p"]
+    pedestal_stiffness: float = PLANT_DEFAULTS["K_p"]  # [N/m]
+    pedestal_damping: float = PLANT_DEFAULTS["c_p"]  # [N s/m]
+    gravity: float = PLANT_DEFAULTS["g"]  # [m/s2]
+    shaft_speed_rad_s: float = PLANT_DEFAULTS["shaft_speed"] * RPM
+    unbalance_force_n: float = PLANT_DEFAULTS["F_u"]
     defects: tuple[Defect, ...] = ()
 
     def check(self) -> None:
@@ -139,11 +152,11 @@ class PlantParameters:
 class AmbParameters:
     """The two bottom horseshoe magnets of the AMB (eqs. 22-26); defaults from Table 1."""
 
-    nominal_gap_m: float = 0.28e-3  # s
-    pole_area_m2: float = 2.0e-4  # A
-    windings: int = 240  # n_a
-    half_pole_angle_rad: float = math.radians(22.5)  # beta
-    permeability: float = MU_0  # mu_0 [H/m]
+    nominal_gap_m: float = AMB_DEFAULTS["s"]
+    pole_area_m2: float = AMB_DEFAULTS["A"]
+    windings: int = AMB_DEFAULTS["n_a"]
+    half_pole_angle_rad: float = AMB_DEFAULTS["beta"]
+    permeability: float = AMB_DEFAULTS["mu_0"]  # [H/m]
 
     def check(self) -> None:
         require_positive("s", self.nominal_gap_m, "m")
@@ -152,3 +165,40 @@ class AmbParameters:
         require(_finite(self.half_pole_angle_rad) and 0 < self.half_pole_angle_rad < math.pi / 4, "beta",
                 self.half_pole_angle_rad, "0 < beta < pi/4 rad (the value is in radians; 22.5 deg = 0.392699 rad)")
         require_positive("mu_0", self.permeability, "H/m")
+
+
+def plant_from_named(values: dict) -> PlantParameters:
+    """PlantParameters from the FMU's parameter names (missing ones take PLANT_DEFAULTS), checked.
+
+    A positive `dent_length` l becomes one inner-race dent of depth d (eq. 9) and arc phi (eq. 10)
+    centred at `dent_phase` at t = 0.
+    """
+    from .defects import dent_arc, dent_depth
+
+    v = {**PLANT_DEFAULTS, **values}
+    geometry = BearingGeometry(int(v["n_balls"]), v["R"], v["r"], v["d_b"], v["D"], v["alpha"])
+    geometry.check()
+    length = v["dent_length"]
+    require(_finite(length) and 0 <= length < geometry.ball_diameter_m, "dent_length", length,
+            f"0 <= dent_length < d_b = {geometry.ball_diameter_m!r} m",
+            "a dent longer than the ball diameter has no bottom the ball can reach, eq. (9)")
+    require(length < 2 * geometry.inner_race_radius_m, "dent_length", length,
+            f"< 2 r = {2 * geometry.inner_race_radius_m!r} m", "eq. (10)")
+    require_finite("dent_phase", v["dent_phase"])
+    defects = ()
+    if length > 0:
+        defects = (Defect(DefectKind.INNER_RACE, dent_depth(0.5 * geometry.ball_diameter_m, length),
+                          dent_arc(geometry.inner_race_radius_m, length), v["dent_phase"]),)
+    require(_finite(v["shaft_speed"]) and v["shaft_speed"] >= 0, "shaft_speed", v["shaft_speed"], ">= 0 rpm")
+    plant = PlantParameters(geometry, v["K_b"], v["r_0"], v["m_s"], v["c_s"], v["m_p"], v["K_p"], v["c_p"], v["g"],
+                            v["shaft_speed"] * RPM, v["F_u"], defects)
+    plant.check()
+    return plant
+
+
+def amb_from_named(values: dict) -> AmbParameters:
+    """AmbParameters from the FMU's parameter names (missing ones take AMB_DEFAULTS), checked."""
+    v = {**AMB_DEFAULTS, **values}
+    amb = AmbParameters(v["s"], v["A"], int(v["n_a"]), v["beta"], v["mu_0"])
+    amb.check()
+    return amb

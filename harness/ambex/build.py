@@ -51,7 +51,19 @@ def build_fmu(source: FmuSource, out_dir: Path, *, shim: bool = True) -> Path:
     if shim and sys.platform.startswith("linux"):
         from ambex_fmukit.shim_build import install_shim_into_fmu
         install_shim_into_fmu(fmu, source.model_identifier)
+        # pythonfmu's win64 library would report every error as fmi2OK (no shim there): not shipped.
+        _drop_entries(fmu, "binaries/win64/")
     return fmu
+
+
+def _drop_entries(fmu: Path, prefix: str) -> None:
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as src:
+        entries = [(info, src.read(info)) for info in src.infolist() if not info.filename.startswith(prefix)]
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info, data in entries:
+            dst.writestr(info, data)
 
 
 def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = False) -> list[Path]:
