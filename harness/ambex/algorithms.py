@@ -1,0 +1,48 @@
+"""Fixed-step co-simulation algorithms: how time advances, given an Execution's primitives.
+
+Both hold each input constant over a communication step (zero-order hold) and route values at every
+communication point.
+"""
+from __future__ import annotations
+
+from .execution import Execution
+
+
+class Jacobi:
+    """Every component steps from t to t + H with the inputs of time t; then all values are routed."""
+
+    name = "jacobi"
+
+    def step(self, ex: Execution, t: float, h: float) -> None:
+        comps = ex.components
+        for n in ex.names:
+            comps[n].do_step(t, h)
+        ex.refresh(t + h)
+
+
+class GaussSeidel:
+    """Components step one after the other (Execution.step_order); each takes the newest outputs of
+    the components stepped before it in the same communication step."""
+
+    name = "gauss-seidel"
+
+    def step(self, ex: Execution, t: float, h: float) -> None:
+        comps = ex.components
+        stepped = set()
+        for n in ex.step_order:
+            if ex.sources[n] & stepped:  # a source is already at t + h: take its newest outputs
+                ex.set_inputs(n, t)
+            comps[n].do_step(t, h)
+            ex.read_outputs(n, t + h)
+            stepped.add(n)
+        ex.refresh(t + h, read=False)
+
+
+ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+
+
+def make_algorithm(name: str):
+    try:
+        return ALGORITHMS[name]()
+    except KeyError:
+        raise ValueError(f"unknown algorithm {name!r}; choose one of: {', '.join(ALGORITHMS)}") from None

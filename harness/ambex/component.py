@@ -1,0 +1,282 @@
+"""One FMI 2.0 co-simulation FMU instance driven through fmpy, with fast preallocated calls.
+
+Knows nothing about bearings. Every failing call raises ComponentError naming the component, the FMI
+function, the simulation time and the FMU's own log messages.
+"""
+from __future__ import annotations
+
+import ctypes
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+import fmpy
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
+
+
+class ComponentError(RuntimeError):
+    """An FMU call returned fmi2Discard, fmi2Error or fmi2Fatal (or could not be made)."""
+
+    def __init__(self, component: str, function: str, time: float | None, status: int | None,
+                 messages: list[str], variable: str | None = None):
+        self.component = component
+        self.function = function
+        self.time = time
+        self.status = status
+        self.messages = list(messages)
+        self.variable = variable
+        where = f" at t = {time:.9g} s" if time is not None else ""
+        what = f" returned {STATUS.get(status, status)}" if status is not None else " failed"
+        var = f" (variable {variable})" if variable else ""
+        reason = "; ".join(m.strip() for m in self.messages) or "the FMU logged no reason"
+        super().__init__(f"{component}: {function}{what}{where}{var}: {reason}")
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    value_reference: int
+    type: str
+    causality: str
+    variability: str
+    unit: str | None
+    description: str | None
+
+
+class FmuComponent:
+    """A loaded FMU: its modelDescription, its variables by name, and an fmpy instance."""
+
+    def __init__(self, name: str, fmu_path: Path, unzip_root: Path):
+        self.name = name
+        self.fmu_path = Path(fmu_path)
+        if not self.fmu_path.is_file():
+            raise ComponentError(name, "load", None, None, [f"FMU file {self.fmu_path} does not exist"])
+        self.md = read_model_description(str(self.fmu_path), validate=False)
+        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
+            raise ComponentError(name, "load", None, None,
+                                 [f"{self.fmu_path.name} is not an FMI 2.0 co-simulation FMU"])
+        self.guid = self.md.guid
+        self.model_name = self.md.modelName
+        self.variables: dict[str, Variable] = {}
+        for v in self.md.modelVariables:
+            self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
+                                              getattr(v, "unit", None) or (v.declaredType.unit if v.declaredType
+                                                                            is not None else None),
+                                              v.description)
+        self._feedthrough = self._read_feedthrough()
+        self.unzip_dir = Path(unzip_root) / name
+        extract(str(self.fmu_path), unzipdir=str(self.unzip_dir))
+        self.messages: deque[str] = deque(maxlen=20)
+        self.warnings: list[str] = []
+        self._instance: FMU2Slave | None = None
+        self._callbacks = None
+
+    # ------------------------------------------------------------------ description
+    def _read_feedthrough(self) -> dict[str, set[str] | None]:
+        """Output name -> the inputs it depends on directly (None: all of them, FMI's default)."""
+        deps: dict[str, set[str] | None] = {}
+        for unknown in self.md.outputs:
+            if unknown.dependencies is None:
+                deps[unknown.variable.name] = None
+            else:
+                deps[unknown.variable.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
+        return deps
+
+    def inputs_affecting(self, output: str) -> set[str]:
+        """Inputs that `output` depends on within the same communication point."""
+        all_inputs = {n for n, v in self.variables.items() if v.causality == "input"}
+        deps = self._feedthrough.get(output, None)
+        return all_inputs if deps is None else deps & all_inputs
+
+    @property
+    def has_feedthrough(self) -> bool:
+        return any(self.inputs_affecting(o) for o in self._feedthrough)
+
+    def variable(self, name: str) -> Variable:
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise KeyError(f"{self.name} ({self.fmu_path.name}) has no variable {name!r}") from None
+
+    # ------------------------------------------------------------------ instance
+    def _log(self, env, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.messages.append(text)
+        if status == 1:
+            self.warnings.append(text)
+
+    def instantiate(self) -> None:
+        cb = fmi2CallbackFunctions()
+        self._logger_ref = fmi2CallbackLoggerTYPE(self._log)
+        cb.logger = self._logger_ref
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        # fmpy's native proxy formats the variadic FMI message before Python sees it.
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(cb))
+        self._callbacks = cb
+        inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            inst.instantiate(callbacks=cb, loggingOn=False)
+        except Exception as exc:
+            raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
+        self._instance = inst
+        dll = inst.dll
+        self._c = inst.component
+        self._do_step = dll.fmi2DoStep
+        self._get_real = dll.fmi2GetReal
+        self._set_real = dll.fmi2SetReal
+        self._get_integer = dll.fmi2GetInteger
+        self._set_integer = dll.fmi2SetInteger
+        self._get_boolean = dll.fmi2GetBoolean
+        self._set_boolean = dll.fmi2SetBoolean
+
+    def check(self, status: int, function: str, time: float | None, variable: str | None = None) -> None:
+        if status > 1:
+            raise ComponentError(self.name, function, time, status, list(self.messages)[-5:], variable)
+
+    def call(self, function: str, time: float | None, *args) -> None:
+        """Call an fmpy method, turning its exception into a ComponentError with the FMU's messages."""
+        self.messages.clear()
+        try:
+            getattr(self._instance, function)(*args)
+        except Exception as exc:
+            status = getattr(exc, "status", None)
+            raise ComponentError(self.name, "fmi2" + function[0].upper() + function[1:], time, status,
+                                 list(self.messages) or [str(exc)]) from None
+
+    def set_start_values(self, values: dict) -> None:
+        """Set parameters/inputs by name, typed by the modelDescription; errors name the variable."""
+        for name, value in values.items():
+            var = self.variable(name)
+            self.messages.clear()
+            try:
+                if var.type == "Real":
+                    self._instance.setReal([var.value_reference], [float(value)])
+                elif var.type in ("Integer", "Enumeration"):
+                    self._instance.setInteger([var.value_reference], [int(value)])
+                elif var.type == "Boolean":
+                    self._instance.setBoolean([var.value_reference], [_as_bool(value)])
+                elif var.type == "String":
+                    self._instance.setString([var.value_reference], [str(value)])
+            except (ValueError, TypeError) as exc:
+                raise ComponentError(self.name, f"fmi2Set{var.type}", None, None, [str(exc)], name) from None
+            except Exception as exc:
+                raise ComponentError(self.name, f"fmi2Set{var.type}", None, getattr(exc, "status", None),
+                                     list(self.messages) or [str(exc)], name) from None
+
+    def reader(self, names: list[str]) -> "Buffer":
+        return Buffer(self, names)
+
+    def get_values(self, names: list[str], time: float | None = None) -> list:
+        buf = Buffer(self, names)
+        buf.read(time)
+        return buf.values()
+
+    def save_state(self):
+        self.messages.clear()
+        return self._instance.getFMUstate()
+
+    def restore_state(self, state, time: float | None = None) -> None:
+        self.call("setFMUstate", time, state)
+
+    def free_state(self, state) -> None:
+        self._instance.freeFMUstate(state)
+
+    def terminate_and_free(self) -> None:
+        if self._instance is None:
+            return
+        try:
+            self._instance.terminate()
+        except Exception:
+            pass  # an FMU in error state may refuse; freeing it is what matters
+        try:
+            self._instance.freeInstance()
+        except Exception:
+            pass
+        self._instance = None
+
+    def do_step(self, t: float, h: float) -> None:
+        self.messages.clear()
+        status = self._do_step(self._c, t, h, 1)
+        if status > 1:
+            self.check(status, "fmi2DoStep", t)
+
+
+class Buffer:
+    """Preallocated value references and values for repeated reads or writes of the same variables."""
+
+    def __init__(self, component: FmuComponent, names: list[str]):
+        self.component = component
+        self.names = list(names)
+        self.groups = []  # (type, indices into names, vr array, value array)
+        for kind, ctype in (("Real", ctypes.c_double), ("Integer", ctypes.c_int), ("Boolean", ctypes.c_int)):
+            idx = [i for i, n in enumerate(self.names) if _kind(component.variable(n).type) == kind]
+            if idx:
+                vrs = (ctypes.c_uint * len(idx))(*[component.variable(self.names[i]).value_reference for i in idx])
+                vals = (ctype * len(idx))()
+                self.groups.append((kind, idx, vrs, vals))
+        unsupported = [n for n in self.names if _kind(component.variable(n).type) not in ("Real", "Integer", "Boolean")]
+        if unsupported:
+            raise ComponentError(component.name, "connect", None, None,
+                                 [f"variables of type String cannot be exchanged: {', '.join(unsupported)}"])
+        # Fast path: everything is Real.
+        self.real_only = len(self.groups) == 1 and self.groups[0][0] == "Real"
+        if self.real_only:
+            _, _, self.vrs, self.vals = self.groups[0]
+            self.n = len(self.names)
+        self._getters = {"Real": component._get_real, "Integer": component._get_integer,
+                         "Boolean": component._get_boolean}
+        self._setters = {"Real": component._set_real, "Integer": component._set_integer,
+                         "Boolean": component._set_boolean}
+
+    def read(self, time: float | None) -> None:
+        c = self.component
+        for kind, idx, vrs, vals in self.groups:
+            status = self._getters[kind](c._c, vrs, len(idx), vals)
+            if status > 1:
+                c.check(status, f"fmi2Get{kind}", time)
+
+    def write(self, time: float | None) -> None:
+        c = self.component
+        c.messages.clear()
+        for kind, idx, vrs, vals in self.groups:
+            status = self._setters[kind](c._c, vrs, len(idx), vals)
+            if status > 1:
+                names = [self.names[i] for i in idx]
+                c.check(status, f"fmi2Set{kind}", time, ", ".join(names))
+
+    def values(self) -> list:
+        out = [None] * len(self.names)
+        for kind, idx, vrs, vals in self.groups:
+            for j, i in enumerate(idx):
+                out[i] = vals[j] if kind != "Boolean" else bool(vals[j])
+        return out
+
+    def slot(self, name: str):
+        """(value array, index) holding `name`, for wiring one buffer's slot to another's."""
+        i = self.names.index(name)
+        for kind, idx, vrs, vals in self.groups:
+            if i in idx:
+                return vals, idx.index(i)
+        raise KeyError(name)
+
+
+def _kind(fmi_type: str) -> str:
+    return "Integer" if fmi_type == "Enumeration" else fmi_type
+
+
+def _as_bool(value) -> bool:
+    if isinstance(value, str):
+        v = value.strip().lower()
+        if v in ("1", "true", "yes", "on"):
+            return True
+        if v in ("0", "false", "no", "off"):
+            return False
+        raise ValueError(f"{value!r} is not a Boolean (use true/false)")
+    return bool(value)

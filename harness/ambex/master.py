@@ -1,0 +1,165 @@
+"""The co-simulation run: structure + algorithm + observers, with errors and interruptions that keep results."""
+from __future__ import annotations
+
+import datetime
+import math
+import time as wallclock
+from pathlib import Path
+
+import numpy as np
+
+from .algorithms import make_algorithm
+from .component import ComponentError
+from .execution import Execution
+from .observers import CsvWriter, Recorder, Results
+from .structure import SystemStructure
+
+
+class SimulationError(RuntimeError):
+    """A run stopped early; `results` holds everything computed up to then (also written to disk)."""
+
+    def __init__(self, message: str, results: Results, cause: Exception | None = None):
+        super().__init__(message)
+        self.results = results
+        self.cause = cause
+
+
+def resolve_record(ex_components: dict, record: list[str] | None) -> dict[str, list[str]]:
+    """Map "comp.var" names (None: every output of every component) to component -> variables."""
+    out: dict[str, list[str]] = {n: [] for n in ex_components}
+    if record is None:
+        for n, comp in ex_components.items():
+            out[n] = [v.name for v in comp.variables.values() if v.causality == "output"
+                      and v.type in ("Real", "Integer", "Boolean")]
+        return out
+    for item in record:
+        comp_name, _, var = item.partition(".")
+        if comp_name not in ex_components:
+            raise KeyError(f"cannot record {item!r}: no component {comp_name!r} "
+                           f"(components: {', '.join(ex_components)})")
+        comp = ex_components[comp_name]
+        if var == "*":
+            out[comp_name] += [v.name for v in comp.variables.values() if v.causality == "output"]
+            continue
+        comp.variable(var)  # raises KeyError naming the component
+        if var not in out[comp_name]:
+            out[comp_name].append(var)
+    return out
+
+
+def run_system(system: SystemStructure, *, stop_time: float | None = None, step_size: float | None = None,
+               start_time: float | None = None, algorithm: str = "jacobi", record: list[str] | None = None,
+               decimation: int = 1, out_dir: Path | None = None, run_name: str = "results",
+               overrides: dict[str, dict] | None = None, progress: bool = False) -> Results:
+    """Run `system` with a fixed-step algorithm and return the recorded values.
+
+    Times default to the system's DefaultExperiment. With `out_dir`, the rows are also written to
+    `<out_dir>/<run_name>.csv` as the run goes, with `<run_name>.json` beside it. On an FMU error or
+    Ctrl-C the run stops, the files are completed with `"completed": false`, and SimulationError (or
+    KeyboardInterrupt) carries the results so far.
+    """
+    exp = system.experiment
+    start = exp.start_time if start_time is None else start_time
+    stop = exp.stop_time if stop_time is None else stop_time
+    h = exp.step_size if step_size is None else step_size
+    if stop is None or h is None:
+        raise ValueError("stop time and step size are needed (the system has no DefaultExperiment for them)")
+    if not (math.isfinite(h) and h > 0):
+        raise ValueError(f"step size = {h!r} s must be > 0")
+    if not stop > start:
+        raise ValueError(f"stop time {stop!r} s must be after the start time {start!r} s")
+    if decimation < 1:
+        raise ValueError(f"decimation = {decimation!r} must be >= 1")
+    n_steps = int(round((stop - start) / h))
+    if abs(n_steps * h - (stop - start)) > 1e-9 * max(1.0, abs(stop)):
+        raise ValueError(f"(stop - start) = {stop - start!r} s is not a whole number of steps of {h!r} s")
+    algo = make_algorithm(algorithm)
+
+    ex = Execution(system)
+    ex.record = resolve_record(ex.components, record)
+    metadata = {
+        "system": system.name,
+        "algorithm": algo.name,
+        "step_size": h,
+        "start_time": start,
+        "stop_time": stop,
+        "decimation": decimation,
+        "step_order": ex.step_order if algo.name == "gauss-seidel" else ex.names,
+        "evaluation_order": ex.evaluation_order,
+        "components": {n: {"fmu": str(c.fmu_path), "model_name": c.model_name, "guid": c.guid}
+                       for n, c in ex.components.items()},
+        "parameters": {c.name: {**c.parameters, **(overrides or {}).get(c.name, {})} for c in system.components},
+        "connections": [str(c) for c in system.connections],
+        "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "completed": False,
+    }
+    writer = None
+    bar = None
+    recorder = None
+    t = start
+    try:
+        ex.initialize(start, stop, overrides)
+        recorder = Recorder(ex)
+        metadata["units"] = recorder.units
+        if out_dir is not None:
+            writer = CsvWriter(Path(out_dir) / f"{run_name}.csv", recorder.columns, metadata)
+            recorder.listeners.append(writer)
+        bar = _progress(n_steps, progress)
+        recorder.sample(start)
+        tick = max(1, n_steps // 200)
+        wall0 = wallclock.perf_counter()
+        step = algo.step
+        for k in range(n_steps):
+            t = start + k * h
+            step(ex, t, h)
+            if (k + 1) % decimation == 0:
+                recorder.sample(start + (k + 1) * h)
+            if bar is not None and (k + 1) % tick == 0:
+                bar.update(tick)
+        t = stop
+        wall = wallclock.perf_counter() - wall0
+        if bar is not None:
+            bar.close()
+        recorder.flush()
+        metadata.update(completed=True, wall_time_s=wall, real_time_factor=(stop - start) / wall if wall else None,
+                        warnings=_warnings(ex))
+        results = Results(recorder.columns, recorder.array(), recorder.units, metadata)
+        if writer is not None:
+            writer.close(completed=True, wall_time_s=wall, real_time_factor=metadata["real_time_factor"],
+                         warnings=metadata["warnings"])
+        return results
+    except (ComponentError, KeyboardInterrupt) as exc:
+        interrupted = isinstance(exc, KeyboardInterrupt)
+        reason = "interrupted (Ctrl-C)" if interrupted else str(exc)
+        partial = _partial(recorder, metadata, reason, t, exc)
+        if writer is not None:
+            writer.close(**{k: partial.metadata[k] for k in ("completed", "error", "stopped_at")})
+        if interrupted:
+            raise
+        raise SimulationError(reason, partial, exc) from None
+    finally:
+        if bar is not None:
+            bar.close()
+        ex.terminate()
+
+
+def _partial(recorder, metadata, reason, t, exc) -> Results:
+    metadata.update(completed=False, error=reason, stopped_at=t)
+    if isinstance(exc, ComponentError):
+        metadata.update(error_component=exc.component, error_function=exc.function, error_variable=exc.variable)
+    if recorder is None:
+        return Results(["time"], np.empty((0, 1)), {"time": "s"}, metadata)
+    recorder.flush()
+    return Results(recorder.columns, recorder.array(), recorder.units, metadata)
+
+
+def _warnings(ex: Execution) -> list[str]:
+    return [f"{n}: {w}" for n, c in ex.components.items() for w in c.warnings[:20]]
+
+
+def _progress(n_steps: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+    # Shown only for runs that last longer than a couple of seconds.
+    return tqdm(total=n_steps, unit="step", delay=2.0, mininterval=0.5, leave=False, dynamic_ncols=True)

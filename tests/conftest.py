@@ -1,0 +1,197 @@
+"""Shared fixtures: the three ambex FMUs built once per session, and fmpy instances with a recording logger.
+
+Kept generic so that any test (foundation, master, SSP) can reuse it:
+
+- ``fmu_dir``   session-scoped folder holding BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu, built
+                with ``ambex.build.build_fmu`` (the FMUs only, not the SSP);
+- ``fmu_paths`` the same as ``{model identifier: path}``;
+- ``open_fmu``  a factory ``open_fmu(path, start_values=None, initialize=True, instance_name=None)`` returning
+                an :class:`FmuInstance` (a fresh extraction, instantiated through ``fmpy.fmi2.FMU2Slave``
+                with a :class:`LogRecorder`); every instance it made is freed at the end of the test.
+
+pythonfmu FMUs loaded into one process share the interpreter (and ``sys.modules``); each extraction is a
+new folder and a new shared library, so instances do not share FMI state.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from ctypes import byref
+from pathlib import Path
+from typing import Iterable
+
+import pytest
+
+import fmpy  # noqa: E402
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402,F401  (re-exported for tests)
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
+
+
+# --------------------------------------------------------------------------------------------- building
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    """A folder with the three ambex FMUs, built once per test session with ``build_fmu``."""
+    from ambex.build import FMUS, build_fmu
+
+    out = tmp_path_factory.mktemp("ambex_fmus")
+    for source in FMUS:
+        path = build_fmu(source, out)
+        assert path == out / f"{source.model_identifier}.fmu", path
+    return out
+
+
+@pytest.fixture(scope="session")
+def fmu_paths(fmu_dir) -> dict[str, Path]:
+    from ambex.build import FMUS
+
+    return {s.model_identifier: fmu_dir / f"{s.model_identifier}.fmu" for s in FMUS}
+
+
+# --------------------------------------------------------------------------------------------- logging
+class LogRecorder:
+    """fmi2 callbacks whose logger records (instance, status, category, message).
+
+    fmpy's native logger proxy formats the variadic FMI message before the Python callback sees it, as a
+    C importer would.
+    """
+
+    def __init__(self):
+        self.messages: list[tuple[str, int, str | None, str]] = []
+        self._logger = fmi2CallbackLoggerTYPE(self._log)  # keep a reference: ctypes does not
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(byref(self.callbacks))
+
+    def _log(self, env, instance_name, status, category, message):
+        self.messages.append((instance_name.decode() if instance_name else "", int(status),
+                              category.decode() if category else None, message.decode(errors="replace")))
+
+    def texts(self, status: int | None = None, min_status: int | None = None) -> list[str]:
+        return [m for _, s, _, m in self.messages
+                if (status is None or s == status) and (min_status is None or s >= min_status)]
+
+    def errors(self) -> list[str]:
+        return self.texts(status=FMI2_ERROR)
+
+    def clear(self) -> None:
+        self.messages.clear()
+
+
+# --------------------------------------------------------------------------------------------- instances
+class FmuInstance:
+    """One FMU instance driven through ``fmpy.fmi2.FMU2Slave``, addressed by variable name."""
+
+    def __init__(self, path: Path, unzip_dir: Path, instance_name: str = "instance", logging_on: bool = False):
+        self.path = Path(path)
+        self.md = read_model_description(str(path))
+        extract(str(path), unzipdir=str(unzip_dir))
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.vr = {name: v.valueReference for name, v in self.variables.items()}
+        self.log = LogRecorder()
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(unzip_dir),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self.fmu.instantiate(callbacks=self.log.callbacks, loggingOn=logging_on)
+        self.time = 0.0
+        self._open = True
+
+    # names of the variables of one causality, in modelDescription order
+    def names(self, causality: str, type_: str | None = None) -> list[str]:
+        return [v.name for v in self.md.modelVariables
+                if v.causality == causality and (type_ is None or v.type == type_)]
+
+    def setup(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        self.time = start_time
+
+    def enter_init(self) -> None:
+        self.fmu.enterInitializationMode()
+
+    def exit_init(self) -> None:
+        self.fmu.exitInitializationMode()
+
+    def initialize(self, start_values: dict | None = None, start_time: float = 0.0) -> "FmuInstance":
+        self.setup(start_time)
+        self.enter_init()
+        if start_values:
+            self.set(**start_values)
+        self.exit_init()
+        return self
+
+    def set(self, **values) -> None:
+        for name, value in values.items():
+            t = self.variables[name].type
+            vr = [self.vr[name]]
+            if t == "Real":
+                self.fmu.setReal(vr, [float(value)])
+            elif t == "Integer":
+                self.fmu.setInteger(vr, [int(value)])
+            elif t == "Boolean":
+                self.fmu.setBoolean(vr, [bool(value)])
+            else:
+                self.fmu.setString(vr, [str(value)])
+
+    def get(self, name: str):
+        t = self.variables[name].type
+        vr = [self.vr[name]]
+        if t == "Real":
+            return self.fmu.getReal(vr)[0]
+        if t == "Integer":
+            return self.fmu.getInteger(vr)[0]
+        if t == "Boolean":
+            return bool(self.fmu.getBoolean(vr)[0])
+        return self.fmu.getString(vr)[0]
+
+    def get_reals(self, names: Iterable[str]) -> list[float]:
+        names = list(names)
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def step(self, h: float) -> None:
+        self.fmu.doStep(self.time, h)
+        self.time += h
+
+    def close(self) -> None:
+        if self._open:
+            self._open = False
+            try:
+                self.fmu.terminate()
+            except Exception:  # an instance left in an error state may refuse terminate
+                pass
+            self.fmu.freeInstance()
+
+
+@pytest.fixture
+def open_fmu(tmp_path):
+    """Factory for :class:`FmuInstance` objects that are freed after the test."""
+    made: list[FmuInstance] = []
+    counter = itertools.count()
+
+    def factory(path: Path, start_values: dict | None = None, initialize: bool = True,
+                instance_name: str | None = None, logging_on: bool = False) -> FmuInstance:
+        k = next(counter)
+        name = instance_name or f"{Path(path).stem}{k}"
+        inst = FmuInstance(path, tmp_path / f"unzip_{Path(path).stem}_{k}", name, logging_on)
+        made.append(inst)
+        if initialize:
+            inst.initialize(start_values)
+        return inst
+
+    yield factory
+    for inst in reversed(made):
+        inst.close()
+
+
+def all_finite(values) -> bool:
+    return all(math.isfinite(v) for v in values)
