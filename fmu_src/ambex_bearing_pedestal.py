@@ -65,6 +65,7 @@ class BearingPedestal(Fmi2Slave):
 
         self.y = np.zeros(dyn.N_STATES)
         self.out = np.zeros(dyn.O_SIZE)
+        self._substep_for = None  # the communication step the cached split below is for
         O = self.output
         for k, (name, what, unit) in enumerate((
                 ("x_s", "Horizontal shaft displacement", "m"), ("y_s", "Vertical shaft displacement", "m"),
@@ -123,7 +124,10 @@ class BearingPedestal(Fmi2Slave):
                            self.F_MX, self.F_MY, self.out)
 
     def step(self, t, step_size):
-        n, h = dyn.substeps(step_size, self.h_max)
+        if step_size != self._substep_for:
+            self._substeps = dyn.substeps(step_size, self.h_max)
+            self._substep_for = step_size
+        n, h = self._substeps
         if self._advance(t, n, h) != 0:  # the kernel leaves y as it was
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"reduce h_max (now {self.h_max!r} s) or check the parameters")

@@ -52,6 +52,7 @@ class AmbexSlave(_PythonFmuSlave):
         self.specs: dict[str, VarSpec] = {}
         self._spec_by_vr: dict[int, VarSpec] = {}
         self._real_getters: dict[int, Any] = {}
+        self._plain_inputs: dict[int, str] = {}  # Real inputs whose only check is "finite"
         self._computed: set[str] = set()  # variables read through a getter, not an attribute
         self.time = 0.0
         self.initialized = False
@@ -86,6 +87,8 @@ class AmbexSlave(_PythonFmuSlave):
         self._spec_by_vr[var.value_reference] = spec
         if type == "Real":
             self._real_getters[var.value_reference] = var.getter
+            if causality == "input" and min is None and max is None and check is None:
+                self._plain_inputs[var.value_reference] = name
         return spec
 
     def parameter(self, name, start, description, unit=None, *, type="Real", tunable=False, positive=False, **kw):
@@ -186,13 +189,19 @@ class AmbexSlave(_PythonFmuSlave):
         return [math.nan] * len(vrs)
 
     def _set(self, vrs, values, kind: str):
+        plain = self._plain_inputs if kind == "Real" else {}
+        names = []
         for vr, value in zip(vrs, values):
+            name = plain.get(vr)
+            if name is not None and value - value == 0.0:  # an unchecked input, finite: the hot path
+                names.append(name)
+                continue
             spec = self._spec_by_vr.get(vr)
             if spec is None or spec.type != kind:
                 self.fail(f"fmi2Set{kind}: no {kind} variable has valueReference {vr}")
             self._check_settable(spec)
             self._check_value(spec, value)
-        names = [self._spec_by_vr[vr].name for vr in vrs]
+            names.append(spec.name)
         previous = {name: getattr(self, name) for name in names}
         for name, value in zip(names, values):
             setattr(self, name, value)
@@ -231,6 +240,23 @@ class AmbexSlave(_PythonFmuSlave):
         """Called after values were set (override to recompute direct-feedthrough outputs)."""
 
     def set_real(self, vrs, values):
+        # Hot path of every communication step: unchecked Real inputs, all finite.
+        plain = self._plain_inputs
+        names = [plain.get(vr) for vr in vrs]
+        if self.initialized and None not in names and all(v - v == 0.0 for v in values):
+            previous = [getattr(self, n) for n in names]
+            for n, v in zip(names, values):
+                setattr(self, n, v)
+            try:
+                self.on_set(names)
+            except Exception as exc:
+                # Refused (already logged if it was a ModelError): keep the values from before the call.
+                for n, v in zip(names, previous):
+                    setattr(self, n, v)
+                self._guarded("fmi2SetReal", self.on_set, names)
+                if not isinstance(exc, ModelError):
+                    self._guarded("fmi2SetReal", _reraise, exc)
+            return
         self._guarded("fmi2SetReal", self._set, vrs, [float(v) for v in values], "Real")
 
     def set_integer(self, vrs, values):
@@ -388,6 +414,10 @@ class AmbexSlave(_PythonFmuSlave):
                 # Initial values may depend on any parameter; leaving out `dependencies` says exactly that.
                 SubElement(node, "Unknown", {"index": str(index[s.name])})
         return root
+
+
+def _reraise(exc: Exception):
+    raise exc
 
 
 def greater_than(name: str, bound: float, unit: str):

@@ -5,7 +5,9 @@ function, the simulation time and the FMU's own log messages.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
+import weakref
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +47,17 @@ class Variable:
     variability: str
     unit: str | None
     description: str | None
+
+
+_LIVE: "weakref.WeakSet[FmuComponent]" = weakref.WeakSet()
+
+
+@atexit.register
+def _free_live_instances() -> None:
+    # An instance still alive when the interpreter shuts down makes pythonfmu's library tear Python
+    # down under its feet (heap corruption at exit); free them while Python still runs.
+    for comp in list(_LIVE):
+        comp.terminate_and_free()
 
 
 class FmuComponent:
@@ -126,6 +139,7 @@ class FmuComponent:
         except Exception as exc:
             raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
         self._instance = inst
+        _LIVE.add(self)
         dll = inst.dll
         self._c = inst.component
         self._do_step = dll.fmi2DoStep
