@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from ctypes import byref
+from ctypes import byref, c_void_p
 from pathlib import Path
 from typing import Iterable
 
@@ -58,26 +58,46 @@ def fmu_paths(fmu_dir) -> dict[str, Path]:
 
 # --------------------------------------------------------------------------------------------- logging
 class LogRecorder:
-    """fmi2 callbacks whose logger records (instance, status, category, message).
+    """fmi2 callbacks whose logger records (instance, status, category, message) of one FMU instance.
 
-    fmpy's native logger proxy formats the variadic FMI message before the Python callback sees it, as a
-    C importer would.
+    fmpy's native logger proxy (``fmpy.logging.addLoggerProxy``) formats the variadic FMI message before the
+    Python callback sees it, as a C importer would; but it keeps the Python logger in ONE process-wide slot,
+    overwritten by every call. So all recorders share the single ctypes callback below, and each gets a
+    distinct ``componentEnvironment`` that the FMU hands back with every message: messages are routed to the
+    recorder of the instance that logged them even with several instances alive.
     """
 
+    _registry: dict[int, "LogRecorder"] = {}
+    _ids = itertools.count(1)
+    _callback = None  # the one ctypes logger, created on first use (and kept alive)
+
     def __init__(self):
+        cls = type(self)
+        if cls._callback is None:
+            cls._callback = fmi2CallbackLoggerTYPE(cls._dispatch)
         self.messages: list[tuple[str, int, str | None, str]] = []
-        self._logger = fmi2CallbackLoggerTYPE(self._log)  # keep a reference: ctypes does not
+        self.env_id = next(cls._ids)
+        cls._registry[self.env_id] = self
         self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._logger
+        self.callbacks.logger = cls._callback
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        self.callbacks.componentEnvironment = c_void_p(self.env_id)
         from fmpy.logging import addLoggerProxy
 
         addLoggerProxy(byref(self.callbacks))
 
-    def _log(self, env, instance_name, status, category, message):
-        self.messages.append((instance_name.decode() if instance_name else "", int(status),
-                              category.decode() if category else None, message.decode(errors="replace")))
+    @classmethod
+    def _dispatch(cls, env, instance_name, status, category, message):
+        recorder = cls._registry.get(int(env or 0))
+        record = (instance_name.decode() if instance_name else "", int(status),
+                  category.decode() if category else None, message.decode(errors="replace") if message else "")
+        if recorder is not None:
+            recorder.messages.append(record)
+        else:  # a message for no known recorder: keep it where a test can see it
+            cls.unrouted.append(record)
+
+    unrouted: list = []
 
     def texts(self, status: int | None = None, min_status: int | None = None) -> list[str]:
         return [m for _, s, _, m in self.messages
@@ -88,6 +108,10 @@ class LogRecorder:
 
     def clear(self) -> None:
         self.messages.clear()
+
+    def release(self) -> None:
+        """Stop routing to this recorder (after its instance was freed)."""
+        type(self)._registry.pop(self.env_id, None)
 
 
 # --------------------------------------------------------------------------------------------- instances
@@ -170,6 +194,7 @@ class FmuInstance:
             except Exception:  # an instance left in an error state may refuse terminate
                 pass
             self.fmu.freeInstance()
+            self.log.release()
 
 
 @pytest.fixture

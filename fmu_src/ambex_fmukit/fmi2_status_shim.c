@@ -27,8 +27,9 @@
  *     non-empty, filters the messages below fmi2Warning),
  *   - treats the incoming message as a literal string (pythonfmu passes the
  *     Python text as the "format" argument without variadic arguments) and
- *     forwards it as logger(..., "%s", message), so a '%' in a Python message
- *     can never be interpreted as a conversion by the importer,
+ *     forwards it as a format string with every '%' doubled and no arguments,
+ *     so a '%' in a Python message can never be interpreted as a conversion
+ *     and loggers that do not format (ctypes callbacks) still see the text,
  *   - replaces a NULL category (pythonfmu's own C++ messages) by the
  *     logStatus<...>/logAll category name matching the status.
  *
@@ -248,15 +249,50 @@ static const char *status_category(int status) {
     }
 }
 
+/* Forward a message to the importer's logger as a format string with every
+ * '%' doubled and no arguments.  Formatting loggers (C importers, fmpy's
+ * native proxy) print the text unchanged; loggers that cannot read variadic
+ * arguments (a plain ctypes callback) still get the text itself, with "%%"
+ * for each '%'.  Passing ("%s", message) instead would hide the text from the
+ * latter entirely. */
+static void forward_message(const fmi2CallbackFunctions *cb, fmi2String instanceName,
+                            fmi2Status status, fmi2String category,
+                            fmi2String message) {
+    size_t n = 0, extra = 0, i, j;
+    char stack_buf[1024];
+    char *buf = stack_buf;
+    for (n = 0; message[n] != '\0'; ++n)
+        if (message[n] == '%')
+            ++extra;
+    if (n + extra + 1 > sizeof stack_buf) {
+        buf = (char *)malloc(n + extra + 1);
+        if (buf == NULL) {
+            cb->logger(cb->componentEnvironment,
+                       instanceName ? instanceName : "", status, category,
+                       "(message dropped: out of memory)");
+            return;
+        }
+    }
+    for (i = 0, j = 0; i < n; ++i) {
+        buf[j++] = message[i];
+        if (message[i] == '%')
+            buf[j++] = '%';
+    }
+    buf[j] = '\0';
+    cb->logger(cb->componentEnvironment,
+               instanceName ? instanceName : "", status, category, buf);
+    if (buf != stack_buf)
+        free(buf);
+}
+
 /* Log a message that originates in the shim itself (always forwarded). */
 static void shim_log_outer(const fmi2CallbackFunctions *cb,
                            fmi2String instanceName, fmi2Status status,
                            const char *message) {
     if (cb == NULL || cb->logger == NULL)
         return;
-    cb->logger(cb->componentEnvironment,
-               instanceName ? instanceName : "", status,
-               status_category(status), "%s", message ? message : "");
+    forward_message(cb, instanceName, status, status_category(status),
+                    message ? message : "");
 }
 
 static void append_error(const char *fmt, const char *a, const char *b) {
@@ -316,11 +352,9 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName,
           (s->logging_on && category_enabled(s, category))))
         return;
 
-    s->outer.logger(s->outer.componentEnvironment,
-                    instanceName ? instanceName : "",
-                    (fmi2Status)forward_status,
+    forward_message(&s->outer, instanceName, (fmi2Status)forward_status,
                     category ? category : status_category(forward_status),
-                    "%s", message ? message : "");
+                    message ? message : "");
 }
 
 static void shim_step_finished(fmi2ComponentEnvironment env,

@@ -63,7 +63,7 @@ def _free_live_instances() -> None:
 class FmuComponent:
     """A loaded FMU: its modelDescription, its variables by name, and an fmpy instance."""
 
-    def __init__(self, name: str, fmu_path: Path, unzip_root: Path):
+    def __init__(self, name: str, fmu_path: Path, unzip_root: Path | None = None):
         self.name = name
         self.fmu_path = Path(fmu_path)
         if not self.fmu_path.is_file():
@@ -81,8 +81,7 @@ class FmuComponent:
                                                                             is not None else None),
                                               v.description)
         self._feedthrough = self._read_feedthrough()
-        self.unzip_dir = Path(unzip_root) / name
-        extract(str(self.fmu_path), unzipdir=str(self.unzip_dir))
+        self.unzip_dir = Path(unzip_root) / name if unzip_root is not None else None
         self.messages: deque[str] = deque(maxlen=20)
         self.warnings: list[str] = []
         self._instance: FMU2Slave | None = None
@@ -117,20 +116,24 @@ class FmuComponent:
 
     # ------------------------------------------------------------------ instance
     def _log(self, env, instance_name, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
+        # ctypes cannot read the variadic arguments, so the message arrives as the format string: the
+        # ambex status shim sends the text with each '%' doubled and no arguments.
+        text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
         self.messages.append(text)
         if status == 1:
             self.warnings.append(text)
 
     def instantiate(self) -> None:
+        if self.unzip_dir is None:
+            raise ComponentError(self.name, "fmi2Instantiate", None, None, ["no folder to unpack the FMU into"])
+        extract(str(self.fmu_path), unzipdir=str(self.unzip_dir))
         cb = fmi2CallbackFunctions()
         self._logger_ref = fmi2CallbackLoggerTYPE(self._log)
         cb.logger = self._logger_ref
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        # fmpy's native proxy formats the variadic FMI message before Python sees it.
-        from fmpy.logging import addLoggerProxy
-        addLoggerProxy(ctypes.byref(cb))
+        # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
+        # messages to the last one created.
         self._callbacks = cb
         inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)

@@ -1,0 +1,109 @@
+"""The Python API for test engineers: load a system, set parameters, swap a component, run, get arrays.
+
+    import ambex
+    sim = ambex.load_system("build/fmus/ambex.ssp")
+    sim.set("BiasCurrent.i_bias", 0.5)
+    sim.replace("BiasCurrent", "my_controller.fmu")   # checked against the connections now
+    res = sim.run(stop_time=1.2, step_size=5e-5, algorithm="gauss-seidel")
+    a = res["BearingPedestal.a_y_p"]                  # numpy array, one value per step
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .component import FmuComponent
+from .execution import check_fit
+from .master import run_system
+from .observers import Results
+from .structure import SystemStructure
+
+
+class Simulation:
+    """A system ready to run; edits return nothing and change this object."""
+
+    def __init__(self, system: SystemStructure):
+        system.validate_names()
+        self.system = system
+
+    @property
+    def components(self) -> list[str]:
+        return [c.name for c in self.system.components]
+
+    def describe(self, component: str) -> FmuComponent:
+        """The component's FMU as read from its modelDescription (variables, units, ModelStructure)."""
+        return FmuComponent(component, self.system.component(component).fmu_path)
+
+    def set(self, name: str, value) -> None:
+        """Set a parameter for the next runs: set("Component.variable", value)."""
+        comp, _, var = name.partition(".")
+        if not var:
+            raise ValueError(f"{name!r}: expected Component.variable")
+        desc = self.describe(comp)
+        v = desc.variable(var)
+        if v.causality not in ("parameter", "input"):
+            raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
+        self.system.component(comp).parameters[var] = _typed(v.type, value, name)
+
+    def replace(self, component: str, fmu_path: Path | str) -> None:
+        """Use another FMU for `component`; refused (IncompatibleComponent) if it does not fit the connections."""
+        candidate = self.system.replace_component(component, Path(fmu_path))
+        comps = {c.name: FmuComponent(c.name, c.fmu_path) for c in candidate.components}
+        check_fit(candidate, comps, [component])
+        self.system = candidate
+
+    def run(self, *, stop_time: float | None = None, step_size: float | None = None, start_time: float | None = None,
+            algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,
+            out_dir: Path | str | None = None, run_name: str = "results", progress: bool = False,
+            overrides: dict[str, dict] | None = None) -> Results:
+        """Run the system; see ambex.master.run_system."""
+        return run_system(self.system, stop_time=stop_time, step_size=step_size, start_time=start_time,
+                          algorithm=algorithm, record=record, decimation=decimation,
+                          out_dir=Path(out_dir) if out_dir is not None else None, run_name=run_name,
+                          overrides=overrides, progress=progress)
+
+    def reference(self, *, stop_time: float | None = None, step_size: float | None = None,
+                  overrides: dict[str, dict] | None = None) -> Results:
+        """The same physics integrated monolithically (the paper's components only)."""
+        from .reference import simulate_reference
+        exp = self.system.experiment
+        return simulate_reference(self.system, stop_time=stop_time or exp.stop_time or 1.2,
+                                  step_size=step_size or exp.step_size or 5e-5, start_time=exp.start_time,
+                                  overrides=overrides)
+
+
+def load_system(path: Path | str | None = None) -> Simulation:
+    """Load an .ssp archive or an .ssd file (next to its FMUs); None: the shipped default system."""
+    from .ssp import read_system
+    if path is None or str(path) == "default":
+        path = default_ssp_path(build_if_missing=True)
+    return Simulation(read_system(Path(path)))
+
+
+def default_ssp_path(build_if_missing: bool = False) -> Path:
+    from .build import DEFAULT_OUT, build_all
+    path = DEFAULT_OUT / "ambex.ssp"
+    if not path.exists() and build_if_missing:
+        build_all(DEFAULT_OUT, quiet=True)
+    return path
+
+
+def _typed(fmi_type: str, value, name: str):
+    try:
+        if fmi_type == "Real":
+            return float(value)
+        if fmi_type in ("Integer", "Enumeration"):
+            if isinstance(value, str):
+                value = value.strip()
+                number = float(value)
+                if number != int(number):
+                    raise ValueError
+                return int(number)
+            if isinstance(value, float) and value != int(value):
+                raise ValueError
+            return int(value)
+        if fmi_type == "Boolean":
+            from .component import _as_bool
+            return _as_bool(value)
+        return str(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: {value!r} is not a valid {fmi_type}") from None
