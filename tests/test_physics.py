@@ -481,3 +481,90 @@ def test_parameter_errors_name_the_value_and_range():
         PlantParameters(defects=(Defect(DefectKind.INNER_RACE, DEPTH, 1.0),)).check()
     PlantParameters(defects=(Defect(DefectKind.INNER_RACE, DEPTH, PHI),)).check()
     AmbParameters().check()
+
+
+# ============================================================================ uncompiled path and numba cache
+import json  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import textwrap  # noqa: E402
+import time  # noqa: E402
+
+KERNEL_RUN = textwrap.dedent("""
+    import json, math, sys, types
+    import numpy as np
+    from ambex_model import dynamics as dyn
+    from ambex_model.parameters import Defect, DefectKind, PlantParameters
+
+    def run():
+        phi = 2 * math.asin(0.1 / 7.41)
+        plant = PlantParameters(unbalance_force_n=1.5, defects=(Defect(DefectKind.INNER_RACE, 3.1477699546e-6, phi, 0.3),))
+        p, defects = dyn.pack_plant(plant)
+        balls = dyn.ball_offsets(10)
+        y = np.array([1e-6, -8e-6, 0.2e-6, -2.1e-6, 1e-4, -2e-4, 3e-5, 1e-4])
+        out = np.empty(dyn.O_SIZE)
+        status = dyn.advance(y, 0.0123, 400, 5e-6, p, defects, balls, np.zeros(0), 2.0, -60.0, out)
+        return status, [float(v) for v in y], [float(v) for v in out]
+""")
+
+
+def _env(**extra):
+    env = dict(os.environ)
+    env.pop("AMBEX_NO_JIT", None)
+    env.update(extra)
+    return env
+
+
+def test_uncompiled_path_gives_the_same_numbers():
+    """AMBEX_NO_JIT=1 runs the same functions as plain Python: same operations, same numbers."""
+    script = KERNEL_RUN + textwrap.dedent("""
+        assert isinstance(dyn.advance, types.FunctionType), type(dyn.advance)
+        assert isinstance(dyn.contact_forces, types.FunctionType)
+        assert "numba" not in sys.modules, "numba was imported"
+        print(json.dumps(run()))
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                          env=_env(AMBEX_NO_JIT="1"))
+    assert proc.returncode == 0, proc.stderr
+    status_py, y_py, out_py = json.loads(proc.stdout)
+    if not hasattr(dyn.advance, "py_func"):
+        pytest.skip("this test process runs uncompiled itself (AMBEX_NO_JIT set)")
+    namespace: dict = {}
+    exec(KERNEL_RUN, namespace)
+    status_jit, y_jit, out_jit = namespace["run"]()
+    assert status_py == status_jit == 0
+    for a, b in zip(y_py + out_py, y_jit + out_jit):
+        assert abs(a - b) <= 1e-12 * abs(b), (a, b)
+    n_equal = sum(a == b for a, b in zip(y_py + out_py, y_jit + out_jit))
+    print(f"uncompiled vs compiled: {n_equal} of {len(y_py) + len(out_py)} numbers bit-identical")
+
+
+def test_numba_cache_is_written_and_reused(tmp_path):
+    """AMBEX_CACHE_DIR holds numba's cache (.nbi index, .nbc code); a second process loads it."""
+    cache = tmp_path / "cache"
+    script = KERNEL_RUN + textwrap.dedent("""
+        import time
+        t = time.perf_counter()
+        run()
+        first = time.perf_counter() - t
+        stats = dyn.advance.stats
+        print(json.dumps({"first_call_s": first, "hits": sum(stats.cache_hits.values()),
+                          "misses": sum(stats.cache_misses.values()), "cache_path": stats.cache_path}))
+    """)
+    env = _env(AMBEX_CACHE_DIR=str(cache))
+    results = []
+    for _ in range(2):
+        proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+        assert proc.returncode == 0, proc.stderr
+        results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    cold, warm = results
+    files = list(cache.rglob("*"))
+    assert any(f.suffix == ".nbi" for f in files) and any(f.suffix == ".nbc" for f in files), files
+    # the cache sits in the content-keyed folder under AMBEX_CACHE_DIR, not next to the sources
+    assert cold["cache_path"].startswith(str(cache))
+    assert any(f.name.startswith("dynamics.advance") for f in files)
+    assert cold["misses"] >= 1 and cold["hits"] == 0
+    assert warm["hits"] >= 1 and warm["misses"] == 0
+    print(f"numba cache: first call {cold['first_call_s']:.2f} s cold, {warm['first_call_s']:.3f} s from the cache")
+    assert warm["first_call_s"] < cold["first_call_s"]

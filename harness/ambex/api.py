@@ -44,12 +44,24 @@ class Simulation:
             raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
         self.system.component(comp).parameters[var] = _typed(v.type, value, name)
 
-    def replace(self, component: str, fmu_path: Path | str) -> None:
-        """Use another FMU for `component`; refused (IncompatibleComponent) if it does not fit the connections."""
+    def replace(self, component: str, fmu_path: Path | str) -> list[str]:
+        """Use another FMU for `component`, keeping its connections; refused (IncompatibleComponent) if the
+        FMU lacks a connected variable or has it with another causality, type or unit.
+
+        The system's parameter values for the old FMU carry over where the new one has a settable variable
+        of that name; the others are dropped and returned (they belonged to the old model).
+        """
         candidate = self.system.replace_component(component, Path(fmu_path))
         comps = {c.name: FmuComponent(c.name, c.fmu_path) for c in candidate.components}
+        new = comps[component]
+        params = candidate.component(component).parameters
+        dropped = [p for p in params if p not in new.variables or new.variables[p].causality not in ("parameter",
+                                                                                                     "input")]
+        for p in dropped:
+            del params[p]
         check_fit(candidate, comps, [component])
         self.system = candidate
+        return dropped
 
     def run(self, *, stop_time: float | None = None, step_size: float | None = None, start_time: float | None = None,
             algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,

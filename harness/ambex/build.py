@@ -27,6 +27,8 @@ FMUS = (
     FmuSource("BearingPedestal", "ambex_bearing_pedestal.py"),
     FmuSource("AmbActuator", "ambex_amb_actuator.py"),
     FmuSource("BiasCurrent", "ambex_bias_current.py"),
+    FmuSource("Bearing", "ambex_bearing.py"),
+    FmuSource("Pedestal", "ambex_pedestal.py"),
 )
 
 
@@ -67,7 +69,7 @@ def _drop_entries(fmu: Path, prefix: str) -> None:
 
 
 def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = False) -> list[Path]:
-    """Build every FMU and the default system `ambex.ssp` into `out_dir`."""
+    """Build every FMU and the systems `ambex.ssp` and `ambex-split.ssp` into `out_dir`."""
     out_dir = Path(out_dir)
     built = []
     for source in FMUS:
@@ -76,11 +78,11 @@ def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = Fa
         if not quiet:
             print(f"built {path}")
     if ssp:
-        from .systems import write_default_ssp
-        path = write_default_ssp(out_dir)
-        built.append(path)
-        if not quiet:
-            print(f"built {path}")
+        from .systems import write_default_ssp, write_split_ssp
+        for path in (write_default_ssp(out_dir), write_split_ssp(out_dir)):
+            built.append(path)
+            if not quiet:
+                print(f"built {path}")
     return built
 
 

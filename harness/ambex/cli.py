@@ -93,7 +93,10 @@ def run_command(args) -> int:
             comp, sep, path = item.partition("=")
             if not sep:
                 raise ValueError(f"--replace {item!r}: expected COMP=PATH.fmu")
-            sim.replace(comp, path)
+            dropped = sim.replace(comp, path)
+            if dropped and not args.quiet:
+                print(f"ambex run: {comp}: {Path(path).name} has no {', '.join(dropped)}; "
+                      "the system's values for them are not used", file=sys.stderr)
         for item in args.set:
             name, sep, value = item.partition("=")
             if not sep:
@@ -108,8 +111,8 @@ def run_command(args) -> int:
                       run_name=args.name, progress=not args.quiet)
     except SimulationError as exc:
         print(f"ambex run: stopped: {exc}", file=sys.stderr)
-        print(f"ambex run: the {len(exc.results.data)} rows computed so far are in {args.out / (args.name + '.csv')} "
-              "(marked completed: false)", file=sys.stderr)
+        print(f"ambex run: the {len(exc.results.data)} rows computed so far are in {args.out / (args.name + '.csv')}, "
+              f"and {args.name}.json says completed: false", file=sys.stderr)
         return 1
     except (ValueError, KeyError) as exc:
         print(f"ambex run: {_text(exc)}", file=sys.stderr)

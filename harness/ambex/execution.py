@@ -93,6 +93,11 @@ class Execution:
         self.step_order = self._step_order()
         self.sources = {n: {c.src for c in system.connections if c.dst == n} for n in self.names}
         self.feedthrough = {n: self.components[n].has_feedthrough for n in self.names}
+        # Inputs set again after all outputs are read: those of components without feedthrough, and of those
+        # whose inputs were set before one of their sources was read (a loop cut, see _evaluation_order).
+        last = {n: i for i, n in enumerate(self.evaluation_order)}
+        self._late_inputs = [n for n in self.names if not self.feedthrough[n]
+                             or any(last[s] > last[n] for s in self.sources[n])]
 
     # ------------------------------------------------------------------ orders
     def _direct_edges(self) -> dict[str, set[str]]:
@@ -105,22 +110,40 @@ class Execution:
         return edges
 
     def _evaluation_order(self) -> list[str]:
-        """Order in which outputs are refreshed at a communication point: sources before direct-feedthrough users."""
+        """Order in which outputs are refreshed at a communication point: sources before direct-feedthrough users.
+
+        A component may appear twice: first for outputs that do not depend on its inputs, then again after
+        its sources (see the loop case below).
+        """
         edges = self._direct_edges()
-        order, done = [], set()
+        order, done, again = [], set(), []
         pending = list(self.names)
         while pending:
             ready = [n for n in pending if edges[n] <= done | {n}]
             if not ready:
-                loop = ", ".join(pending)
-                raise IncompatibleComponent(
-                    f"algebraic loop: the outputs of {loop} depend on each other's inputs directly (ModelStructure); "
-                    "a fixed-step master cannot order them")
+                # A loop between components is not an algebraic loop if one of them feeds the others only
+                # outputs that do not depend on its inputs from them (a pedestal's motion, say, while its
+                # acceleration depends on the bearing force): read it first, and once more at the end.
+                cut = [n for n in pending if not self._feeds_directly(n, set(pending))]
+                if not cut:
+                    loop = ", ".join(pending)
+                    raise IncompatibleComponent(
+                        f"algebraic loop: the outputs of {loop} depend on each other's inputs directly "
+                        "(ModelStructure); a fixed-step master cannot order them")
+                ready = cut[:1]
+                again.append(cut[0])
             for n in ready:
                 order.append(n)
                 done.add(n)
                 pending.remove(n)
-        return order
+        return order + again
+
+    def _feeds_directly(self, name: str, among: set[str]) -> bool:
+        """Whether an output of `name` routed to a component in `among` depends directly on an input from `among`."""
+        comp = self.components[name]
+        inputs_from = {c.dst_var for c in self.system.connections if c.dst == name and c.src in among}
+        return any(comp.inputs_affecting(c.src_var) & inputs_from for c in self.system.connections
+                   if c.src == name and c.dst in among and c.dst != name)
 
     def _step_order(self) -> list[str]:
         """Gauss-Seidel order: each component after the components it reads, cycles cut at one without feedthrough."""
@@ -206,9 +229,8 @@ class Execution:
                 self.read_outputs(n, t)
             elif read:
                 self.read_outputs(n, t)
-        for n in self.names:
-            if not self.feedthrough[n]:
-                self.set_inputs(n, t)
+        for n in self._late_inputs:
+            self.set_inputs(n, t)
 
     def terminate(self) -> None:
         for comp in self.components.values():

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import datetime
 import math
+import signal
 import time as wallclock
 from pathlib import Path
 
@@ -96,6 +97,7 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     writer = None
     bar = None
     recorder = None
+    stop_request = None
     t = start
     try:
         ex.initialize(start, stop, overrides)
@@ -109,7 +111,10 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         tick = max(1, n_steps // 200)
         wall0 = wallclock.perf_counter()
         step = algo.step
+        stop_request = _StopOnSigint()
         for k in range(n_steps):
+            if stop_request.raised:
+                raise KeyboardInterrupt
             t = start + k * h
             step(ex, t, h)
             if (k + 1) % decimation == 0:
@@ -133,14 +138,43 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         reason = "interrupted (Ctrl-C)" if interrupted else str(exc)
         partial = _partial(recorder, metadata, reason, t, exc)
         if writer is not None:
-            writer.close(**{k: partial.metadata[k] for k in ("completed", "error", "stopped_at")})
+            writer.close(**partial.metadata)
+        elif out_dir is not None:
+            # Failed before the first row (e.g. a parameter refused at initialization): say so on disk too.
+            CsvWriter(Path(out_dir) / f"{run_name}.csv", ["time"], partial.metadata).close()
         if interrupted:
             raise
         raise SimulationError(reason, partial, exc) from None
     finally:
+        if stop_request is not None:
+            stop_request.restore()
         if bar is not None:
             bar.close()
         ex.terminate()
+
+
+class _StopOnSigint:
+    """Turns Ctrl-C into a flag the step loop checks.
+
+    The FMUs run Python in this interpreter: a KeyboardInterrupt raised inside one of their calls would
+    reach pythonfmu as a Python exception (fmi2Fatal). The run stops between two steps instead.
+    """
+
+    def __init__(self):
+        self.raised = False
+        self._previous = None
+        try:
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        except ValueError:  # not the main thread: Ctrl-C is not ours to handle
+            self._previous = None
+
+    def _handle(self, signum, frame):
+        self.raised = True
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def _partial(recorder, metadata, reason, t, exc) -> Results:

@@ -1,0 +1,151 @@
+"""Bearing.fmu: the shaft (eqs. 18-19) in the ball bearing 61901 with an inner-race dent (eqs. 1-17).
+
+The plant of BearingPedestal.fmu cut at the bearing: this FMU takes the pedestal's motion as inputs and
+returns the contact force on the pedestal, so that a pedestal model of the user's own (Pedestal.fmu or,
+say, an FE model of the housing) can be coupled to it. A thin FMI wrapper; the equations live in
+ambex_model.split and ambex_model.dynamics.
+
+Over a communication step from t0 the pedestal position is taken as x_p(t0) + v_p(t0) (t - t0) when
+`pedestal_linear` is true (default: the velocity inputs make a first-order hold of the displacement
+inputs), else held at x_p(t0). The contact force outputs follow the displacement inputs at once (direct
+feedthrough, declared in the ModelStructure).
+"""
+import math
+
+import numpy as np
+
+from ambex_fmukit import Fmi2Slave
+from ambex_model import dynamics as dyn
+from ambex_model import split as sp
+from ambex_model.defects import dent_arc, dent_depth
+from ambex_model.kinematics import fault_frequencies
+from ambex_model.parameters import PLANT_DEFAULTS as D0, BearingGeometry, plant_from_named
+
+# The plant parameters this FMU owns; the pedestal's (m_p, K_p, c_p) belong to the Pedestal FMU.
+OWN = ("n_balls", "R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "c_s", "g", "dent_length", "dent_phase",
+       "shaft_speed", "F_u")
+MOTION = ("x_p", "y_p", "v_x_p", "v_y_p")
+
+
+class Bearing(Fmi2Slave):
+    model_description = ("Shaft in the ball bearing 61901 (Xu, Zhou, Jin) with Hertz ball contacts, clearance and "
+                         "an inner-race dent, against a given pedestal motion; eqs. (1)-(19), RK4. Couple it to "
+                         "Pedestal.fmu or a pedestal model of your own.")
+    internal_state = ("ys", "out")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = self.parameter
+        P("n_balls", D0["n_balls"], "Number of balls N (Table 2)", type="Integer", min=3)
+        P("R", D0["R"], "Outer race radius R (Table 2)", "m", display_unit="mm", positive=True)
+        P("r", D0["r"], "Inner race radius r (Table 2)", "m", display_unit="mm", positive=True)
+        P("d_b", D0["d_b"], "Ball diameter d_b (Table 2)", "m", display_unit="mm", positive=True)
+        P("D", D0["D"], "Pitch diameter D (Table 2)", "m", display_unit="mm", positive=True)
+        P("alpha", D0["alpha"], "Contact angle alpha (Table 2); enters eq. (27) only", "rad", display_unit="deg")
+        P("K_b", D0["K_b"], "Hertz contact stiffness K_b, eq. (4) (Table 2)", "N/m1.5", positive=True)
+        P("r_0", D0["r_0"], "Radial clearance r_0, eq. (1) (Table 2)", "m", display_unit="um", min=0.0)
+        P("m_s", D0["m_s"], "Mass of shaft and inner race m_s (Table 2)", "kg", positive=True)
+        P("c_s", D0["c_s"], "Bearing damping c_s, eqs. (18)-(19) (Table 2)", "N.s/m", min=0.0)
+        P("g", D0["g"], "Gravitational acceleration, acting in -y on the shaft", "m/s2")
+        P("dent_length", D0["dent_length"], "Length l of the inner-race dent, eqs. (9)-(10); 0 = healthy bearing", "m",
+          display_unit="mm", min=0.0)
+        P("dent_phase", D0["dent_phase"], "Angle of the dent's centre at t = 0, measured like the ball angles of eq. (2)",
+          "rad", display_unit="deg")
+        P("shaft_speed", D0["shaft_speed"], "Shaft speed omega_s", "rpm", min=0.0)
+        P("F_u", D0["F_u"], "Unbalance force amplitude F_u, eqs. (18)-(19) (no value in the paper)", "N")
+        P("h_max", 5e-6, "Largest internal RK4 step; a communication step is split into equal steps no longer "
+          "than this", "s", display_unit="ms", positive=True)
+        P("pedestal_linear", True, "Whether the pedestal moves on with its velocity input over a communication step "
+          "(first-order hold of x_p, y_p); false holds the displacement inputs constant", type="Boolean")
+        P("x_s0", 0.0, "Initial horizontal shaft position", "m", display_unit="um")
+        P("y_s0", 0.0, "Initial vertical shaft position", "m", display_unit="um")
+
+        C = self.calculated
+        C("f_r", "Shaft rotation frequency", "Hz", lambda: self.shaft_speed / 60.0)
+        C("f_BPFI", "Ball pass frequency, inner race, eq. (27)", "Hz", lambda: self._frequencies().bpfi_hz)
+        C("f_BPFO", "Ball pass frequency, outer race", "Hz", lambda: self._frequencies().bpfo_hz)
+        C("f_BSF", "Ball spin frequency", "Hz", lambda: self._frequencies().bsf_hz)
+        C("f_FTF", "Fundamental train (cage) frequency", "Hz", lambda: self._frequencies().ftf_hz)
+        C("dent_depth", "Largest clearance increment d of the dent, eq. (9)", "m",
+          lambda: self._dent()[0], display_unit="um")
+        C("dent_arc", "Central angle phi of the dent, eq. (10)", "rad", lambda: self._dent()[1], display_unit="deg")
+
+        I = self.input
+        I("x_p", 0.0, "Horizontal pedestal (outer race) displacement", "m", display_unit="um")
+        I("y_p", 0.0, "Vertical pedestal (outer race) displacement", "m", display_unit="um")
+        I("v_x_p", 0.0, "Horizontal pedestal velocity", "m/s")
+        I("v_y_p", 0.0, "Vertical pedestal velocity", "m/s")
+        I("F_MX", 0.0, "External horizontal force on the shaft (AMB), eq. (18)", "N")
+        I("F_MY", 0.0, "External vertical force on the shaft (AMB), eq. (19)", "N")
+
+        self.ys = np.zeros(sp.N_SHAFT)
+        self.out = np.zeros(sp.SO_SIZE)  # F_bx, F_by and the pedestal position they were computed with
+        self._motion = np.zeros(4)
+        self._substep_for = None
+        O = self.output
+        O("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N", depends_on=("x_p", "y_p"),
+          getter=lambda: self.out[sp.SO_FBX])
+        O("F_by", "Vertical bearing contact force on the pedestal, eq. (17)", "N", depends_on=("x_p", "y_p"),
+          getter=lambda: self.out[sp.SO_FBY])
+        for k, (name, what, unit) in enumerate((
+                ("x_s", "Horizontal shaft displacement", "m"), ("y_s", "Vertical shaft displacement", "m"),
+                ("v_x_s", "Horizontal shaft velocity", "m/s"), ("v_y_s", "Vertical shaft velocity", "m/s"))):
+            O(name, what, unit, getter=lambda k=k: self.ys[k])
+        O("dx_sp", "Rotor-stator displacement x_s - x_p", "m", depends_on=("x_p",),
+          getter=lambda: self.ys[0] - self.out[sp.SO_XP])
+        O("dy_sp", "Rotor-stator displacement y_s - y_p", "m", depends_on=("y_p",),
+          getter=lambda: self.ys[1] - self.out[sp.SO_YP])
+
+    def _geometry(self) -> BearingGeometry:
+        return BearingGeometry(self.n_balls, self.R, self.r, self.d_b, self.D, self.alpha)
+
+    def _frequencies(self):
+        return fault_frequencies(self._geometry(), self.shaft_speed / 60.0)
+
+    def _dent(self):
+        l = self.dent_length
+        if l >= self.d_b or l >= 2.0 * self.r:
+            return math.nan, math.nan
+        return dent_depth(0.5 * self.d_b, l), dent_arc(self.r, l)
+
+    def _pack(self):
+        plant = plant_from_named({name: getattr(self, name) for name in OWN})
+        self._p, self._defects = dyn.pack_plant(plant)
+        self._balls = dyn.ball_offsets(plant.geometry.n_balls)
+
+    def initialize(self):
+        self._pack()
+        self.ys = np.array([self.x_s0, self.y_s0, 0.0, 0.0])
+        self._contact()
+
+    def _contact(self):
+        """Outputs at the current time from the state and the displacement inputs (direct feedthrough)."""
+        fbx, fby = sp.shaft_contact(self.time, self.ys, self.x_p, self.y_p, self._p, self._defects, self._balls)
+        self.out[:] = (fbx, fby, self.x_p, self.y_p)
+
+    def on_set(self, names):
+        if not self.initialized:
+            try:
+                self.initialize()  # outputs read during initialization follow the start values set so far
+            except Exception:
+                pass  # reported when initialization ends
+        elif "x_p" in names or "y_p" in names:
+            self._contact()
+
+    def on_state_restored(self):
+        if self.initialized:
+            self._pack()
+
+    def step(self, t, step_size):
+        if step_size != self._substep_for:
+            self._substeps = dyn.substeps(step_size, self.h_max)
+            self._substep_for = step_size
+        n, h = self._substeps
+        m = self._motion
+        m[0], m[1], m[2], m[3] = self.x_p, self.y_p, self.v_x_p, self.v_y_p
+        status = sp.advance_shaft(self.ys, t, n, h, self._p, self._defects, self._balls, m,
+                                  1.0 if self.pedestal_linear else 0.0, self.F_MX, self.F_MY, self.out)
+        if status != 0:  # the kernel leaves the state as it was
+            self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
+                      f"reduce h_max (now {self.h_max!r} s) or the communication step, or check the inputs "
+                      f"(x_p = {self.x_p!r} m, y_p = {self.y_p!r} m)")

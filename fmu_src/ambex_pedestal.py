@@ -1,0 +1,88 @@
+"""Pedestal.fmu: the bearing pedestal of eqs. (20)-(21), a 2-DOF mass on springs and dampers under gravity.
+
+The counterpart of Bearing.fmu: the bearing force comes in, the pedestal's motion goes out. Replace it
+by a pedestal (housing) model of your own with the same inputs and outputs. A thin FMI wrapper; the
+equations live in ambex_model.split.
+"""
+import math
+
+import numpy as np
+
+from ambex_fmukit import Fmi2Slave
+from ambex_model import dynamics as dyn
+from ambex_model import split as sp
+from ambex_model.parameters import PLANT_DEFAULTS as D0
+
+K_P_DEFAULT = D0["K_p"]  # N/m; one line, so that a variant with another stiffness is easy to derive
+
+
+class Pedestal(Fmi2Slave):
+    model_description = ("Bearing pedestal (Xu, Zhou, Jin): mass m_p on stiffness K_p and damping c_p in x and y, "
+                         "gravity in -y, driven by the bearing force; eqs. (20)-(21), RK4.")
+    internal_state = ("yp", "acc")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = self.parameter
+        P("m_p", D0["m_p"], "Pedestal mass m_p (Table 2)", "kg", positive=True)
+        P("K_p", K_P_DEFAULT, "Pedestal stiffness K_p (Table 2)", "N/m", positive=True)
+        P("c_p", D0["c_p"], "Pedestal damping c_p (Table 2)", "N.s/m", min=0.0)
+        P("g", D0["g"], "Gravitational acceleration, acting in -y", "m/s2")
+        P("h_max", 5e-6, "Largest internal RK4 step; a communication step is split into equal steps no longer "
+          "than this", "s", display_unit="ms", positive=True)
+        P("x_p0", 0.0, "Initial horizontal pedestal position", "m", display_unit="um")
+        P("y_p0", 0.0, "Initial vertical pedestal position", "m", display_unit="um")
+        self.calculated("f_n", "Natural frequency sqrt(K_p/m_p)/(2 pi) of the pedestal alone", "Hz",
+                        lambda: math.sqrt(self.K_p / self.m_p) / (2.0 * math.pi))
+
+        self.input("F_bx", 0.0, "Horizontal bearing force on the pedestal, eq. (20)", "N")
+        self.input("F_by", 0.0, "Vertical bearing force on the pedestal, eq. (21)", "N")
+
+        self.yp = np.zeros(sp.N_PEDESTAL)
+        self.acc = np.zeros(2)
+        self._substep_for = None
+        O = self.output
+        for k, (name, what, unit) in enumerate((
+                ("x_p", "Horizontal pedestal displacement", "m"), ("y_p", "Vertical pedestal displacement", "m"),
+                ("v_x_p", "Horizontal pedestal velocity", "m/s"), ("v_y_p", "Vertical pedestal velocity", "m/s"))):
+            O(name, what, unit, getter=lambda k=k: self.yp[k])
+        O("a_x_p", "Horizontal pedestal acceleration (F_bx - c_p v_x_p - K_p x_p)/m_p, eq. (20)", "m/s2",
+          depends_on=("F_bx",), getter=lambda: self.acc[0])
+        O("a_y_p", "Vertical pedestal acceleration (F_by - c_p v_y_p - K_p y_p)/m_p - g, eq. (21)", "m/s2",
+          depends_on=("F_by",), getter=lambda: self.acc[1])
+
+    def _pack(self):
+        self._q = sp.pack_pedestal(self.m_p, self.K_p, self.c_p, self.g)
+
+    def initialize(self):
+        if not math.isfinite(self.g):
+            self.fail(f"g = {self.g!r} m/s2 is outside its allowed range: a finite number")
+        self._pack()
+        self.yp = np.array([self.x_p0, self.y_p0, 0.0, 0.0])
+        self._accelerate()
+
+    def _accelerate(self):
+        self.acc[0], self.acc[1] = sp.pedestal_acceleration(self.yp, self._q, self.F_bx, self.F_by)
+
+    def on_set(self, names):
+        if not self.initialized:
+            try:
+                self.initialize()
+            except Exception:
+                pass  # reported when initialization ends
+        else:
+            self._accelerate()
+
+    def on_state_restored(self):
+        if self.initialized:
+            self._pack()
+
+    def step(self, t, step_size):
+        if step_size != self._substep_for:
+            self._substeps = dyn.substeps(step_size, self.h_max)
+            self._substep_for = step_size
+        n, h = self._substeps
+        if sp.advance_pedestal(self.yp, n, h, self._q, self.F_bx, self.F_by) != 0:
+            self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
+                      f"check the inputs (F_bx = {self.F_bx!r} N, F_by = {self.F_by!r} N)")
+        self._accelerate()

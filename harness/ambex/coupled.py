@@ -1,0 +1,179 @@
+"""A master algorithm for stiffly coupled components: multirate sub-stepping with a trapezoidal input hold.
+
+The problem (issue 5). Cut at the bearing, the plant becomes two FMUs exchanging force and motion through
+a very stiff contact (about 1e7 N/m per loaded ball against 1-2 kg). A contact force pulse lasts only a
+few outer steps of 5e-5 s, so holding it constant over a step (Jacobi, Gauss-Seidel) misplaces a large
+part of its impulse: the pedestal acceleration is off by 10-30 %.
+
+The algorithm. Components are split into *strongly coupled groups* and the rest:
+
+- the rest (here the AMB and its current source) step once per outer step H with the inputs of time t,
+  as in Jacobi, and their outputs are held over H;
+- each group is advanced over H in `substeps` inner steps h = H / substeps. Within an inner step its
+  members step one after the other (Gauss-Seidel). A member stepped later takes, for every input coming
+  from a member already stepped, the *mean* of that output at the start and at the end of the inner step
+  (a trapezoidal hold: the impulse of the force over the step is exact to second order, where a held
+  start or end value is first order). Between inner steps the group's outputs are refreshed and routed
+  as at any communication point.
+
+Why this and not iteration. Holding the force by its trapezoidal mean already brings the split plant
+within about 1 % of the combined one at H itself, and a few inner steps take it to 0.1 % and below; it
+needs nothing from an FMU but plain inputs and doStep. Iterating with rollback (fmi2Get/SetFMUstate)
+would need state support from a user's FMU and, in this project's Python FMUs, a state copy per
+iteration that costs more than the inner steps.
+
+Finding the groups. Without the `group` option, two components form (part of) a group when they are
+connected both ways and both are *dynamic*: each has at least one output that does not depend directly
+on its inputs (a state). A purely algebraic component such as the AMB actuator (every output depends on
+its inputs at the same instant) is never grouped: it is evaluated at the outer communication points.
+The members of a group are ordered so that a member whose outputs to the group depend directly on its
+inputs from the group (the bearing: force from displacement) steps first, and the one that integrates
+those outputs (the pedestal: motion from force) second, taking their trapezoidal mean.
+
+What a group member needs. Plain FMI 2.0 co-simulation: real inputs and doStep. It is stepped with the
+constant inner step H / substeps throughout the run, so canHandleVariableCommunicationStepSize is not
+needed; an FMU that cannot take that step size fails in doStep with an error naming it. No FMU state
+support is needed. Its ModelStructure must not claim that its motion outputs depend directly on the force
+inputs (an FMU that lists no dependencies says exactly that, by FMI's default): otherwise the loop is a
+genuine algebraic loop, which Execution reports before the run. If the pedestal offers no velocity
+outputs, the Bearing holds the displacement over each inner step (its velocity inputs stay 0): still
+correct, slightly less accurate. If no group is found (and none is named), every component steps once
+per H as in Jacobi; `group` in the results' metadata then is empty.
+"""
+from __future__ import annotations
+
+import math
+
+from .execution import Execution
+
+
+class Coupled:
+    """Jacobi at the outer step for loosely coupled components, inner Gauss-Seidel sub-steps with a
+    trapezoidal hold for strongly coupled groups (see the module docstring)."""
+
+    name = "coupled"
+
+    def __init__(self, substeps: int = 5, group: list[str] | str | None = None, hold: str = "mean"):
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ValueError(f"coupled: substeps = {substeps!r} must be an integer >= 1")
+        if hold not in ("mean", "end"):
+            raise ValueError(f"coupled: hold = {hold!r} must be 'mean' (trapezoidal) or 'end' (plain Gauss-Seidel)")
+        if isinstance(group, str):
+            group = [g.strip() for g in group.replace("+", ",").split(",") if g.strip()]
+        self.substeps = substeps
+        self.requested_group = list(group) if group is not None else None
+        self.hold = hold
+        self.groups: list[list[str]] = []
+        self._ex = None
+
+    @property
+    def options(self) -> dict:
+        return {"substeps": self.substeps, "hold": self.hold,
+                "group": [list(g) for g in self.groups] if self._ex is not None else self.requested_group,
+                "group_source": "option" if self.requested_group is not None else "detected"}
+
+    # ------------------------------------------------------------------ set-up
+    def initialize(self, ex: Execution) -> None:
+        """Find the groups, order them and precompute their routes (called once, before the first step)."""
+        if self.requested_group is not None:
+            unknown = [n for n in self.requested_group if n not in ex.components]
+            if unknown:
+                raise ValueError(f"coupled: group names unknown components {', '.join(unknown)} "
+                                 f"(components: {', '.join(ex.names)})")
+            groups = [list(self.requested_group)] if len(self.requested_group) > 1 else []
+        else:
+            groups = detect_groups(ex)
+        self.groups = [order_group(ex, g) for g in groups]
+        grouped = {n for g in self.groups for n in g}
+        self._outer = [n for n in ex.names if n not in grouped]
+        self._plans = [self._plan(ex, g) for g in self.groups]
+        self._ex = ex
+
+    def _plan(self, ex: Execution, members: list[str]):
+        members_set = set(members)
+        pos = {n: i for i, n in enumerate(members)}
+        # Per member, the routes from group members stepped before it: these get the trapezoidal hold.
+        held = {}
+        for n in members:
+            idx = [k for k, con in enumerate(c for c in ex.system.connections if c.dst == n)
+                   if con.src in members_set and pos[con.src] < pos[n]]
+            held[n] = [ex.routes[n][k] for k in idx]
+        evaluation = [n for n in ex.evaluation_order if n in members_set]
+        late = [n for n in members if n in ex._late_inputs]
+        return members, held, evaluation, late
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, ex: Execution, t: float, h: float) -> None:
+        if self._ex is not ex:
+            self.initialize(ex)
+        comps = ex.components
+        for n in self._outer:  # inputs of time t, outputs held over H for the groups
+            comps[n].do_step(t, h)
+        m = self.substeps
+        hi = h / m
+        mean = self.hold == "mean"
+        for members, held, evaluation, late in self._plans:
+            for j in range(m):
+                tj = t + j * hi
+                snap = {n: [r.src_vals[r.src_index] for r in held[n]] for n in members if held[n]}
+                for n in members:
+                    routes = held[n]
+                    if routes:
+                        start = snap[n]
+                        for k, r in enumerate(routes):
+                            end = r.src_vals[r.src_index]
+                            r.dst_vals[r.dst_index] = 0.5 * (start[k] + end) if mean else end
+                        ex.inputs[n].write(tj)
+                    comps[n].do_step(tj, hi)
+                    ex.read_outputs(n, tj + hi)
+                if j < m - 1:  # an inner communication point: route within the group, outer inputs held
+                    t_next = tj + hi
+                    for n in evaluation:
+                        if ex.feedthrough[n]:
+                            ex.set_inputs(n, t_next)
+                        ex.read_outputs(n, t_next)
+                    for n in late:
+                        ex.set_inputs(n, t_next)
+        ex.refresh(t + h)
+
+
+def _dynamic(comp) -> bool:
+    """Whether a component has a state: an output that does not depend directly on any input."""
+    outputs = [v.name for v in comp.variables.values() if v.causality == "output"]
+    return any(not comp.inputs_affecting(o) for o in outputs)
+
+
+def detect_groups(ex: Execution) -> list[list[str]]:
+    """Groups of dynamic components connected both ways (union of such pairs), in system order."""
+    links = {(c.src, c.dst) for c in ex.system.connections if c.src != c.dst}
+    dynamic = {n: _dynamic(ex.components[n]) for n in ex.names}
+    parent = {n: n for n in ex.names}
+
+    def root(n):
+        while parent[n] != n:
+            parent[n] = parent[parent[n]]
+            n = parent[n]
+        return n
+
+    paired = set()
+    for a, b in links:
+        if (b, a) in links and dynamic[a] and dynamic[b]:
+            parent[root(a)] = root(b)
+            paired.update((a, b))
+    groups: dict[str, list[str]] = {}
+    for n in ex.names:
+        if n in paired:
+            groups.setdefault(root(n), []).append(n)
+    return list(groups.values())
+
+
+def order_group(ex: Execution, members: list[str]) -> list[str]:
+    """Step first the members whose outputs to the group depend directly on their inputs from it."""
+    among = set(members)
+    first = [n for n in members if ex._feeds_directly(n, among)]
+    return first + [n for n in members if n not in first]
+
+
+def substeps_for(outer_step: float, inner_step: float) -> int:
+    """The number of inner steps of at most `inner_step` that tile `outer_step`."""
+    return max(1, math.ceil(outer_step / inner_step * (1.0 - 1e-12)))
