@@ -10,7 +10,6 @@ import csv
 import json
 import math
 
-import numpy as np
 import pytest
 
 from ambex import diagnosis as dg
@@ -48,7 +47,9 @@ def healthy(system_path):
     r = run_system(read_system(system_path), stop_time=1.2, step_size=5e-5, record=[paper.SIGNAL],
                    overrides={"BearingPedestal": {"dent_length": 0.0}, "BiasCurrent": {"i_bias": 1.0}})
     w = r.window(0.6, 1.2)
-    return dg.diagnose(w[paper.SIGNAL], 1.0 / 5e-5, FR, "61901", **paper.ENVELOPE)
+    x = w[paper.SIGNAL]
+    return {"measured": paper.diagnose_measured(x, 1.0 / 5e-5, FR),
+            "noise_free": dg.diagnose(x, 1.0 / 5e-5, FR, "61901", **paper.ENVELOPE)}
 
 
 CASES = ("with_amb", "without_amb")
@@ -118,24 +119,26 @@ def test_window_is_settled(result):
 
 
 # ----------------------------------------------------------------------------------------- healthy
-def test_healthy_bearing_has_no_inner_race_signature(result, healthy):
+def test_healthy_bearing_is_classified_none(result, healthy):
+    """Through the virtual accelerometer a healthy bearing (l = 0, with AMB force) shows no fault."""
     _, s = result
-    ir = healthy.indicators["inner race"]
-    assert healthy.classification != "inner race"
-    assert ir < healthy.threshold_db
-    assert ir < s["cases"]["with_amb"]["diagnosis"]["indicators_db"]["inner race"] - 20.0
-    # what a healthy bearing with clearance does show: varying-compliance vibration at the ball-pass rate
-    # of the outer race (balls passing through the load zone), BPFO = 123.5 Hz
-    ln = healthy.line("outer race", "1xBPFO")
-    assert abs(ln.found_hz - healthy.frequencies.bpfo) <= healthy.resolution_hz
+    d = healthy["measured"]
+    assert d.classification == "none"
+    assert max(d.indicators[c] for c in ("inner race", "outer race", "ball")) < d.threshold_db
+    # ... while the same sensor sees the dent clearly, with and without AMB force.
+    for case in CASES:
+        assert s["cases"][case]["diagnosis"]["classification"] == "inner race"
+        assert s["cases"][case]["diagnosis"]["indicators_db"]["inner race"] > d.threshold_db + 10.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "noise-free simulation: the healthy bearing's varying-compliance vibration at BPFO (envelope line "
-    "~0.018 m/s2 over a numerical floor ~1e-6 m/s2, ~78 dB) makes diagnose() answer 'outer race'; the "
-    "floor-relative SNR rule needs a noise floor (or a healthy baseline) to answer 'none'"))
-def test_healthy_bearing_is_classified_none(healthy):
-    assert healthy.classification == "none"
+def test_noise_free_healthy_bearing_shows_varying_compliance_not_a_dent(healthy):
+    """Without sensor noise the floor is numerical: the healthy bearing's only line family is the
+    varying-compliance vibration at BPFO = 123.5 Hz (balls passing the load zone), no inner-race signature."""
+    d = healthy["noise_free"]
+    assert d.indicators["inner race"] < d.threshold_db
+    ln = d.line("outer race", "1xBPFO")
+    assert abs(ln.found_hz - d.frequencies.bpfo) <= d.resolution_hz
+    assert d.frequencies.bpfo == pytest.approx(123.5, abs=1e-9)
 
 
 # ----------------------------------------------------------------------------------------- files

@@ -38,7 +38,27 @@ class GaussSeidel:
         ex.refresh(t + h, read=False)
 
 
-ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+class ClassicJacobi:
+    """Textbook Jacobi, as libcosim's fixed_step_algorithm does it: every component steps, then every
+    output is copied to the inputs it drives. A direct-feedthrough component's outputs are then those of
+    the inputs it had during the step, so a loop through it (plant -> AMB -> plant) lags one step more
+    than with `Jacobi`, which re-evaluates such outputs at the new time before routing."""
+
+    name = "jacobi-classic"
+
+    def step(self, ex: Execution, t: float, h: float) -> None:
+        comps = ex.components
+        for n in ex.names:
+            comps[n].do_step(t, h)
+        for n in ex.names:
+            ex.read_outputs(n, t + h)
+        for n in ex.names:
+            ex.set_inputs(n, t + h)
+
+
+from .coupled import Coupled  # noqa: E402  (multirate, for stiffly coupled FMU pairs; see coupled.py)
+
+ALGORITHMS = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "jacobi-classic": ClassicJacobi, "coupled": Coupled}
 
 
 def make_algorithm(name: str):

@@ -53,7 +53,7 @@ class Coupled:
 
     name = "coupled"
 
-    def __init__(self, substeps: int = 5, group: list[str] | str | None = None, hold: str = "mean"):
+    def __init__(self, substeps: int = 2, group: list[str] | str | None = None, hold: str = "mean"):
         if not (isinstance(substeps, int) and substeps >= 1):
             raise ValueError(f"coupled: substeps = {substeps!r} must be an integer >= 1")
         if hold not in ("mean", "end"):

@@ -74,13 +74,15 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     n_steps = int(round((stop - start) / h))
     if abs(n_steps * h - (stop - start)) > 1e-9 * max(1.0, abs(stop)):
         raise ValueError(f"(stop - start) = {stop - start!r} s is not a whole number of steps of {h!r} s")
-    algo = make_algorithm(algorithm)
+    # A name from ALGORITHMS, or an algorithm object (e.g. coupled.Coupled(substeps=10)) for options.
+    algo = make_algorithm(algorithm) if isinstance(algorithm, str) else algorithm
 
     ex = Execution(system)
     ex.record = resolve_record(ex.components, record)
     metadata = {
         "system": system.name,
         "algorithm": algo.name,
+        "algorithm_options": dict(getattr(algo, "options", {})),
         "step_size": h,
         "start_time": start,
         "stop_time": stop,
@@ -101,6 +103,9 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     t = start
     try:
         ex.initialize(start, stop, overrides)
+        if hasattr(algo, "initialize"):
+            algo.initialize(ex)
+            metadata["algorithm_options"] = dict(getattr(algo, "options", {}))
         recorder = Recorder(ex)
         metadata["units"] = recorder.units
         if out_dir is not None:

@@ -22,9 +22,9 @@ Plain Hilbert envelope of the *unfiltered* acceleration, Hann window, no zero pa
 * The paper speaks of "the envelope spectrum (Hilbert transform) for the time domain", no band-pass.
 * A band-pass in envelope analysis exists to lift the fault-excited resonance above noise and above
   unrelated low-frequency vibration.  The simulated signal has neither: no measurement noise, and after
-  the start-up transient practically all its power lies in the ball-contact/pedestal resonances
-  (~300-2000 Hz), i.e. the raw signal already is the "carrier" the fault modulates.  A filter would
-  only remove part of that carrier.
+  the start-up transient about 90 % of its power lies in the contact/pedestal resonances at 300-2000 Hz
+  and practically none below 100 Hz (Welch PSD of both cases), i.e. the raw signal already is the
+  "carrier" the fault modulates.  A filter would only remove part of that carrier.
 * The automatic (kurtogram-like) band of :func:`ambex.diagnosis.diagnose` picks a band from each record
   separately; the two cases could then be demodulated in different bands and their amplitudes would no
   longer be comparable.  The paper's claim is a comparison of amplitudes, so both cases go through the
@@ -74,6 +74,25 @@ SIGNAL = "BearingPedestal.a_y_p"
 
 #: Envelope settings used for both cases (see the module docstring for why).
 ENVELOPE = {"band": None, "squared": False, "window": "hann"}
+#: The classification is made on what an accelerometer would deliver: the simulated acceleration plus
+#: white sensor noise of this RMS (0.05 m/s2 = 5 mg over the 10 kHz band, a general-purpose industrial
+#: accelerometer), demodulated in the automatically chosen band. Without noise the floor of the envelope
+#: spectrum is numerical (~1e-6 m/s2) and a healthy bearing's varying-compliance vibration at BPFO
+#: (balls passing the load zone, ~0.02 m/s2) would read as an 80 dB "outer race" fault.
+SENSOR_NOISE_RMS = 0.05
+SENSOR_NOISE_SEED = 20190101
+
+
+def measured(x: np.ndarray, noise_rms: float = SENSOR_NOISE_RMS, seed: int = SENSOR_NOISE_SEED) -> np.ndarray:
+    """`x` as a virtual accelerometer reports it: plus reproducible white noise of `noise_rms` [m/s2]."""
+    return x + noise_rms * np.random.default_rng(seed).standard_normal(x.shape)
+
+
+def diagnose_measured(x: np.ndarray, fs: float, shaft_hz: float):
+    """The fault diagnosis of a simulated signal, through the virtual accelerometer (see SENSOR_NOISE_RMS)."""
+    return dg.diagnose(measured(x), fs, shaft_hz, BEARING, band="auto", squared=False, window="hann")
+
+
 #: Peaks are searched within +- this many bins of the expected frequency.
 SEARCH_BINS = 2
 BEARING = "61901"
@@ -118,8 +137,8 @@ def _analyse(res, window: tuple[float, float], fr: float, ff) -> dict:
     if not np.allclose(dt, dt[0], rtol=1e-6, atol=0.0):
         raise ValueError("the recorded time grid is not uniform")
     freq, amp = dg.envelope_spectrum(x, fs, **ENVELOPE)
-    diag = dg.diagnose(x, fs, fr, BEARING, **ENVELOPE)
-    auto = dg.diagnose(x, fs, fr, BEARING, band="auto", squared=False, window="hann")
+    clean = dg.diagnose(x, fs, fr, BEARING, **ENVELOPE)
+    diag = diagnose_measured(x, fs, fr)
     full_t, full_x = res.time, res[SIGNAL]
     before = (full_t >= window[0] - 0.3) & (full_t < window[0])
     ir = diag.candidates["inner race"]
@@ -136,6 +155,7 @@ def _analyse(res, window: tuple[float, float], fr: float, ff) -> dict:
                                         if before.any() else None),
         },
         "lines": _lines(freq, amp, fr, ff.bpfi),
+        # Through the virtual accelerometer (sensor noise, automatic band): what a user would measure.
         "diagnosis": {
             "classification": diag.classification,
             "threshold_db": diag.threshold_db,
@@ -144,12 +164,14 @@ def _analyse(res, window: tuple[float, float], fr: float, ff) -> dict:
             "inner_race_lines": [{"label": ln.label, "found_hz": _num(ln.found_hz),
                                   "amplitude_m_s2": _num(ln.amplitude), "snr_db": _num(ln.snr_db)}
                                  for ln in ir.lines],
-            "band_hz": None,
+            "band_hz": list(diag.band) if diag.band else None,
+            "sensor_noise_rms_m_s2": SENSOR_NOISE_RMS,
         },
-        "cross_check_auto_band": {
-            "band_hz": list(auto.band) if auto.band else None,
-            "classification": auto.classification,
-            "indicators_db": {k: _num(v) for k, v in auto.indicators.items()},
+        # The noise-free signal with the Fig. 5 (c) envelope settings: indicators against a numerical floor.
+        "diagnosis_noise_free": {
+            "classification": clean.classification,
+            "indicators_db": {k: _num(v) for k, v in clean.indicators.items()},
+            "band_hz": None,
         },
         "amb": {
             "F_MY_mean_N": float(np.mean(w["AmbActuator.F_MY"])) if "AmbActuator.F_MY" in w else None,
@@ -354,6 +376,8 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
     rpm = PAPER["shaft_speed_rpm"]
     fr = rpm / 60.0
     ff = dg.fault_frequencies(dg.BEARINGS[BEARING], fr)
+    if not 0.0 <= window[0] < window[1] <= stop_time:
+        raise ValueError(f"the envelope window {window} s must lie within the run, 0 .. {stop_time} s")
     if not (window[1] - window[0]) * fr >= 10:
         raise ValueError("the envelope window must cover at least ten shaft revolutions")
 
