@@ -7,7 +7,7 @@ from pathlib import Path
 
 EPILOG = """\
 examples:
-  ambex paper                                  reproduce Fig. 5 of the paper into ./ambex-paper
+  ambex paper                                  reproduce Fig. 5 of the paper into out/paper
   ambex build                                  build the FMUs and ambex.ssp into build/fmus
   ambex run default --stop-time 0.2            run the shipped system (BearingPedestal + AmbActuator + BiasCurrent)
   ambex run build/fmus/ambex.ssp --set BiasCurrent.i_bias=0.5 --record BearingPedestal.a_y_p

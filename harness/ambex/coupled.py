@@ -74,7 +74,9 @@ class Coupled:
 
     # ------------------------------------------------------------------ set-up
     def initialize(self, ex: Execution) -> None:
-        """Find the groups, order them and precompute their routes (called once, before the first step)."""
+        """Find the groups, order them and precompute their routes (after Execution.initialize, before stepping)."""
+        if not hasattr(ex, "routes"):
+            raise RuntimeError("coupled: initialize(ex) needs an initialized Execution (its routes)")
         if self.requested_group is not None:
             unknown = [n for n in self.requested_group if n not in ex.components]
             if unknown:
@@ -98,8 +100,13 @@ class Coupled:
             idx = [k for k, con in enumerate(c for c in ex.system.connections if c.dst == n)
                    if con.src in members_set and pos[con.src] < pos[n]]
             held[n] = [ex.routes[n][k] for k in idx]
-        evaluation = [n for n in ex.evaluation_order if n in members_set]
-        late = [n for n in members if n in ex._late_inputs]
+        # Refresh at inner points: (name, set inputs first?). A member listed twice (a loop cut, see
+        # Execution._evaluation_order) is first only read: the outputs the others take from it do not depend
+        # on its inputs. Inputs from outside the group are held, so nothing read later changes an input
+        # already set, and no late setting of inputs (as in Execution.refresh) is needed.
+        order = [n for n in ex.evaluation_order if n in members_set]
+        evaluation = [(n, ex.feedthrough[n] and n not in order[i + 1:]) for i, n in enumerate(order)]
+        late = [n for n in members if not ex.feedthrough[n]]
         return members, held, evaluation, late
 
     # ------------------------------------------------------------------ stepping
@@ -128,8 +135,8 @@ class Coupled:
                     ex.read_outputs(n, tj + hi)
                 if j < m - 1:  # an inner communication point: route within the group, outer inputs held
                     t_next = tj + hi
-                    for n in evaluation:
-                        if ex.feedthrough[n]:
+                    for n, set_first in evaluation:
+                        if set_first:
                             ex.set_inputs(n, t_next)
                         ex.read_outputs(n, t_next)
                     for n in late:
