@@ -2,7 +2,8 @@
 
     python benchmarks/bench_plant_dostep.py [--fmu PATH] [--steps N] [--repeats R]
 
-Uses build/fmus/BearingPedestal.fmu if present (or --fmu), else builds the FMU into a temporary folder.
+Builds the FMU from the sources into a temporary folder (or uses --fmu PATH), so the figures are those of
+the code as it is.
 Communication step H = 5e-5 s, internal RK4 step h_max = 5e-6 s (10 RK4 steps per doStep), the paper's
 defaults (dent l = 0.2 mm, 1800 rpm). Prints the median over several repetitions of
   - fmpy's FMU2Slave.doStep (Python wrapper + status check),
@@ -31,11 +32,8 @@ TARGET_US = 20.0
 def find_or_build(explicit: Path | None, tmp: Path) -> Path:
     if explicit is not None:
         return explicit
-    from ambex.build import DEFAULT_OUT, FMUS, build_fmu
+    from ambex.build import FMUS, build_fmu
 
-    candidate = DEFAULT_OUT / "BearingPedestal.fmu"
-    if candidate.is_file():
-        return candidate
     source = next(s for s in FMUS if s.model_identifier == "BearingPedestal")
     return build_fmu(source, tmp)
 

@@ -38,6 +38,9 @@ class AmbActuator(Fmi2Slave):
         self._amb = amb_from_named({name: getattr(self, name) for name in D0})
         self._evaluate()
 
+    def on_inputs_set(self):
+        self._evaluate()
+
     def on_set(self, names):
         if not self.initialized and not all(n in INPUTS for n in names):
             self._amb = None  # a parameter changed during initialization: rebuilt when it ends
@@ -56,10 +59,10 @@ class AmbActuator(Fmi2Slave):
         a = self._amb
         fx, fy, f1, f2, g1, g2 = amb_forces(self.dx, self.dy, self.i1, self.i2, a.nominal_gap_m, a.pole_area_m2,
                                             float(a.windings), a.half_pole_angle_rad, a.permeability)
-        for k, gap in ((1, g1), (2, g2)):
-            if not gap > 0.0:
-                self.fail(f"gap{k} = {gap!r} m is outside its allowed range: > 0 m (the rotor touches magnet {k}; "
-                          f"dx = {self.dx!r} m, dy = {self.dy!r} m, nominal gap s = {a.nominal_gap_m!r} m)")
+        if not (g1 > 0.0 and g2 > 0.0):
+            k, gap = (1, g1) if not g1 > 0.0 else (2, g2)
+            self.fail(f"gap{k} = {gap!r} m is outside its allowed range: > 0 m (the rotor touches magnet {k}; "
+                      f"dx = {self.dx!r} m, dy = {self.dy!r} m, nominal gap s = {a.nominal_gap_m!r} m)")
         self.F_MX, self.F_MY, self.F_M1, self.F_M2, self.gap1, self.gap2 = fx, fy, f1, f2, g1, g2
 
     def step(self, t, step_size):

@@ -70,9 +70,14 @@ SLAVE_SOURCE = textwrap.dedent(
             self.register_variable(Real("y", causality=Fmi2Causality.output))
 
         def _set_u(self, value):
+            # The ambex convention: log the error and return (never raise into pythonfmu, whose error path
+            # frees the instance's Python object: a later call may crash the host).
             if not math.isfinite(value):
                 self.log("u must be finite", Fmi2Status.error)
-                raise ValueError("u must be finite")
+                return
+            if value == -1.0:  # the legacy convention, exercised only in a subprocess below
+                self.log("u = -1 is refused by raising", Fmi2Status.error)
+                raise ValueError("u = -1")
             self._u = value
 
         def do_step(self, current_time, step_size):
@@ -334,13 +339,40 @@ def test_incomplete_pythonfmu_library_fails_cleanly(fmus, tmp_path):
     assert status == 4 and "fmi2GetTypesPlatform is missing" in msg
 
 
-def test_unknown_exception_stays_fatal(shim_slave):
-    """A raise without a model Error message keeps pythonfmu's fmi2Fatal."""
-    s = shim_slave
-    with pytest.raises(FMICallException) as exc:
-        s.fmu.getReal([12345])
-    assert exc.value.status == 4
-    assert any("getReal" in m for m in s.rec.texts(status=4))
+RAISING_PROBE = textwrap.dedent(
+    """
+    import sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+    fmu = sys.argv[1]
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    for call in ("raise_with_error", "raise_without_error"):
+        f = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="probe")
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        if call == "raise_with_error":
+            status = f.dll.fmi2SetReal(f.component, (fmi2ValueReference * 1)(vr["u"]), 1, (fmi2Real * 1)(-1.0))
+        else:
+            status = f.dll.fmi2GetReal(f.component, (fmi2ValueReference * 1)(12345), 1, (fmi2Real * 1)())
+        print(call, status, flush=True)
+    # No terminate/free: after a Python exception pythonfmu 0.7.0's instance is not safe to touch.
+    """
+)
+
+
+def test_raising_slave_maps_to_error_or_fatal(fmus, tmp_path):
+    """A slave that raises (pythonfmu's own convention): with a model Error logged first the shim returns
+    fmi2Error, without one pythonfmu's fmi2Fatal stands. Run in a subprocess, since such an instance may
+    crash its host later."""
+    script = tmp_path / "probe.py"
+    script.write_text(RAISING_PROBE)
+    proc = subprocess.run([sys.executable, str(script), str(fmus[1])], capture_output=True, text=True, timeout=120)
+    lines = dict(line.split() for line in proc.stdout.splitlines() if line.startswith("raise_"))
+    assert lines == {"raise_with_error": "3", "raise_without_error": "4"}, proc.stdout + proc.stderr
 
 
 def test_normal_run_identical_to_plain_fmu(fmus, tmp_path):

@@ -54,6 +54,7 @@ class AmbexSlave(_PythonFmuSlave):
         self._real_getters: dict[int, Any] = {}
         self._plain_inputs: dict[int, str] = {}  # Real inputs whose only check is "finite"
         self._computed: set[str] = set()  # variables read through a getter, not an attribute
+        self._input_hook = self._find_input_hook()
         self.time = 0.0
         self.initialized = False
 
@@ -240,24 +241,45 @@ class AmbexSlave(_PythonFmuSlave):
         """Called after values were set (override to recompute direct-feedthrough outputs)."""
 
     def set_real(self, vrs, values):
-        # Hot path of every communication step: unchecked Real inputs, all finite.
-        plain = self._plain_inputs
-        names = [plain.get(vr) for vr in vrs]
-        if self.initialized and None not in names and all(v - v == 0.0 for v in values):
-            previous = [getattr(self, n) for n in names]
-            for n, v in zip(names, values):
-                setattr(self, n, v)
+        # Hot path of every communication step: unchecked Real inputs after initialization, all finite
+        # (a NaN or an infinity makes the sum NaN or infinite; such calls take the checked path below).
+        if self.initialized:
+            plain = self._plain_inputs
             try:
-                self.on_set(names)
-            except Exception as exc:
-                # Refused (already logged if it was a ModelError): keep the values from before the call.
-                for n, v in zip(names, previous):
-                    setattr(self, n, v)
-                self._guarded("fmi2SetReal", self.on_set, names)
-                if not isinstance(exc, ModelError):
-                    self._guarded("fmi2SetReal", _reraise, exc)
-            return
+                names = [plain[vr] for vr in vrs]
+            except KeyError:
+                names = None
+            total = sum(values)
+            if names is not None and total - total == 0.0:
+                attrs = self.__dict__
+                hook = self._input_hook
+                if hook is None:
+                    attrs.update(zip(names, values))
+                    return
+                previous = [attrs[n] for n in names]
+                attrs.update(zip(names, values))
+                try:
+                    hook(names)
+                except Exception as exc:
+                    # Refused (already logged if it was a ModelError): keep the values from before the call.
+                    attrs.update(zip(names, previous))
+                    self._guarded("fmi2SetReal", hook, names)
+                    if not isinstance(exc, ModelError):
+                        self._guarded("fmi2SetReal", _reraise, exc)
+                return
         self._guarded("fmi2SetReal", self._set, vrs, [float(v) for v in values], "Real")
+
+    #: Called with no arguments (if not None) after inputs were set once initialization has ended, to
+    #: recompute what depends on them at once (direct feedthrough). Raising refuses the values. Without
+    #: it, an overridden `on_set` is called instead.
+    on_inputs_set = None
+
+    def _find_input_hook(self):
+        if self.on_inputs_set is not None:
+            return lambda names: self.on_inputs_set()
+        if type(self).on_set is not AmbexSlave.on_set:
+            return self.on_set
+        return None
 
     def set_integer(self, vrs, values):
         self._guarded("fmi2SetInteger", self._set, vrs, [int(v) for v in values], "Integer")

@@ -35,10 +35,19 @@ constant inner step H / substeps throughout the run, so canHandleVariableCommuni
 needed; an FMU that cannot take that step size fails in doStep with an error naming it. No FMU state
 support is needed. Its ModelStructure must not claim that its motion outputs depend directly on the force
 inputs (an FMU that lists no dependencies says exactly that, by FMI's default): otherwise the loop is a
-genuine algebraic loop, which Execution reports before the run. If the pedestal offers no velocity
-outputs, the Bearing holds the displacement over each inner step (its velocity inputs stay 0): still
-correct, slightly less accurate. If no group is found (and none is named), every component steps once
-per H as in Jacobi; `group` in the results' metadata then is empty.
+genuine algebraic loop, which Execution reports before the run. A pedestal should offer its velocity
+as well as its displacement: Bearing.fmu uses the velocity inputs to move the pedestal on over a step
+(a first-order hold). Without them (velocity inputs left at 0, or Bearing.pedestal_linear = false) the
+displacement is held and more inner steps are needed; measured on the paper's case at H = 5e-5 s
+(a_y_p RMS / BPFI envelope / time-domain error against the combined plant): 6.7 / 2.1 / 11 % with 2
+substeps, 1.3 / 0.3 / 2.0 % with 10 (with velocities and the default 2 substeps: 0.17 / 0.13 / 0.24 %).
+If no group is found (and none is named), every component steps once per H as in Jacobi; `group` in
+the results' metadata then is empty.
+
+Options (also recorded in the results' metadata as `algorithm_options`): `substeps` (default 2: an
+inner step of 2.5e-5 s at H = 5e-5 s), `group` (names, a list or "A,B"; default: detected), `hold`
+("mean", the trapezoidal hold, or "end", plain Gauss-Seidel within the group). Pass an instance to
+master.run_system(algorithm=Coupled(substeps=10)); the name "coupled" gives the defaults.
 """
 from __future__ import annotations
 
