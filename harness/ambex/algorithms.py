@@ -12,6 +12,7 @@ class Jacobi:
     """Every component steps from t to t + H with the inputs of time t; then all values are routed."""
 
     name = "jacobi"
+    traceable = True  # the same calls every step: ambex.native can repeat them in C
 
     def step(self, ex: Execution, t: float, h: float) -> None:
         comps = ex.components
@@ -25,6 +26,7 @@ class GaussSeidel:
     the components stepped before it in the same communication step."""
 
     name = "gauss-seidel"
+    traceable = True
 
     def step(self, ex: Execution, t: float, h: float) -> None:
         comps = ex.components
@@ -45,6 +47,7 @@ class ClassicJacobi:
     than with `Jacobi`, which re-evaluates such outputs at the new time before routing."""
 
     name = "jacobi-classic"
+    traceable = True
 
     def step(self, ex: Execution, t: float, h: float) -> None:
         comps = ex.components

@@ -51,13 +51,14 @@ def resolve_record(ex_components: dict, record: list[str] | None) -> dict[str, l
 def run_system(system: SystemStructure, *, stop_time: float | None = None, step_size: float | None = None,
                start_time: float | None = None, algorithm: str = "jacobi", record: list[str] | None = None,
                decimation: int = 1, out_dir: Path | None = None, run_name: str = "results",
-               overrides: dict[str, dict] | None = None, progress: bool = False) -> Results:
+               overrides: dict[str, dict] | None = None, progress: bool = False, native: bool = True) -> Results:
     """Run `system` with a fixed-step algorithm and return the recorded values.
 
     Times default to the system's DefaultExperiment. With `out_dir`, the rows are also written to
     `<out_dir>/<run_name>.csv` as the run goes, with `<run_name>.json` beside it. On an FMU error or
     Ctrl-C the run stops, the files are completed with `"completed": false`, and SimulationError (or
-    KeyboardInterrupt) carries the results so far.
+    KeyboardInterrupt) carries the results so far. With `native` (default) a traceable algorithm runs its
+    steps in the compiled executor (ambex.native) when one can be built; the numbers are the same.
     """
     exp = system.experiment
     start = exp.start_time if start_time is None else start_time
@@ -115,17 +116,22 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         recorder.sample(start)
         tick = max(1, n_steps // 200)
         wall0 = wallclock.perf_counter()
-        step = algo.step
         stop_request = _StopOnSigint()
-        for k in range(n_steps):
-            if stop_request.raised:
-                raise KeyboardInterrupt
-            t = start + k * h
-            step(ex, t, h)
-            if (k + 1) % decimation == 0:
-                recorder.sample(start + (k + 1) * h)
-            if bar is not None and (k + 1) % tick == 0:
-                bar.update(tick)
+        loop = _native_loop(ex, algo, h, recorder) if native else None
+        metadata["executor"] = "native" if loop is not None else "python"
+        if loop is not None:
+            _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_request)
+        else:
+            step = algo.step
+            for k in range(n_steps):
+                if stop_request.raised:
+                    raise KeyboardInterrupt
+                t = start + k * h
+                step(ex, t, h)
+                if (k + 1) % decimation == 0:
+                    recorder.sample(start + (k + 1) * h)
+                if bar is not None and (k + 1) % tick == 0:
+                    bar.update(tick)
         t = stop
         wall = wallclock.perf_counter() - wall0
         if bar is not None:
@@ -156,6 +162,35 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         if bar is not None:
             bar.close()
         ex.terminate()
+
+
+def _native_loop(ex: Execution, algo, h: float, recorder: Recorder):
+    from . import native
+    if not native.can_run(ex, algo) or not recorder.real_only:
+        return None
+    return native.NativeLoop(ex, algo, h, recorder.slots())
+
+
+def _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_request) -> None:
+    """Run in chunks of whole recorded rows, so that Ctrl-C, progress and CSV writing happen between them."""
+    chunk_steps = decimation * max(1, min(2048, 20000 // decimation))
+    rows = np.empty((chunk_steps // decimation + 1, recorder.width))
+    k = 0
+    while k < n_steps:
+        if stop_request.raised:
+            raise KeyboardInterrupt
+        n = min(chunk_steps, n_steps - k)
+        status, done, meaning = loop.run(k, n, start, h, decimation, rows)
+        n_rows = (k + done) // decimation - k // decimation
+        recorder.extend(rows[:n_rows])
+        if bar is not None:
+            bar.update(done)
+        if status:
+            name, function, variables = meaning
+            t = start + (k + done) * h
+            comp = ex.components[name]
+            comp.check(status, function, t, variables)
+        k += n
 
 
 class _StopOnSigint:

@@ -20,6 +20,7 @@ class Recorder:
         self.columns = ["time"]
         self.units = {"time": "s"}
         self._copies = []  # (first column, numpy view of a buffer's recorded part) or (first column, buffer, k)
+        self._slots = []  # (ctypes value array, index) per recorded column, for the native executor
         col = 1
         for n in ex.names:
             k = ex.n_recorded[n]
@@ -31,6 +32,7 @@ class Recorder:
                 self.units[f"{n}.{v}"] = ex.components[n].variable(v).unit or ""
             if buf.real_only:
                 self._copies.append((col, np.ctypeslib.as_array(buf.vals)[:k], None))
+                self._slots += [(buf.vals, i) for i in range(k)]
             else:
                 self._copies.append((col, buf, k))
             col += k
@@ -51,6 +53,25 @@ class Recorder:
         self._row += 1
         if self._row == CHUNK_ROWS:
             self.flush()
+
+    @property
+    def real_only(self) -> bool:
+        return all(k is None for _, _, k in self._copies)
+
+    def slots(self) -> list[tuple[object, int]]:
+        """(ctypes value array, index) of every recorded column after time, for the native executor."""
+        return list(self._slots)
+
+    def extend(self, rows: np.ndarray) -> None:
+        """Append rows [time, values...] recorded elsewhere (the native executor)."""
+        i = 0
+        while i < rows.shape[0]:
+            n = min(rows.shape[0] - i, CHUNK_ROWS - self._row)
+            self._chunk[self._row:self._row + n] = rows[i:i + n]
+            self._row += n
+            i += n
+            if self._row == CHUNK_ROWS:
+                self.flush()
 
     def flush(self) -> None:
         if self._row:

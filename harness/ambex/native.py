@@ -1,0 +1,177 @@
+"""The master's inner loop in C (native/executor.c): the same algorithm, without Python between FMI calls.
+
+An algorithm marked `traceable` is run once against a recording stand-in of the Execution; the calls it
+makes (doStep, getReal, routing + setReal, in order) become an Op array that `ambex_run` repeats. So the
+Python `step` stays the only definition of the algorithm, and both paths produce the same numbers
+(tests/test_native.py checks bit for bit). The executor is compiled with the system C compiler on first
+use into the ambex cache; without a compiler the master simply stays in Python.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .execution import Execution
+
+OP_DO_STEP, OP_GET_REAL, OP_SET_REAL, OP_COPY = range(4)
+SOURCE = Path(__file__).with_name("native") / "executor.c"
+
+
+class Op(ctypes.Structure):
+    _fields_ = [("kind", ctypes.c_int), ("n", ctypes.c_int), ("fn", ctypes.c_void_p), ("component", ctypes.c_void_p),
+                ("vr", ctypes.c_void_p), ("values", ctypes.c_void_p), ("src", ctypes.c_void_p),
+                ("dst", ctypes.c_void_p), ("t_offset", ctypes.c_double), ("step", ctypes.c_double)]
+
+
+_LIB = None
+_LIB_ERROR: str | None = None
+
+
+def _cache_dir() -> Path:
+    explicit = os.environ.get("AMBEX_CACHE_DIR")
+    base = Path(explicit) if explicit else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ambex"
+    return base / "native"
+
+
+def library():
+    """The compiled executor, or None (with the reason in `library_error()`)."""
+    global _LIB, _LIB_ERROR
+    if _LIB is not None or _LIB_ERROR is not None:
+        return _LIB
+    if os.environ.get("AMBEX_NO_NATIVE", "").strip() not in ("", "0"):
+        _LIB_ERROR = "disabled by AMBEX_NO_NATIVE"
+        return None
+    try:
+        code = SOURCE.read_bytes()
+        digest = hashlib.sha256(code).hexdigest()[:16]
+        target = _cache_dir() / f"ambex_executor-{digest}.so"
+        if not target.exists():
+            cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+            if cc is None:
+                raise RuntimeError("no C compiler (cc) found")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+                out = Path(tmp) / target.name
+                proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(out), str(SOURCE)],
+                                      capture_output=True, text=True)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"compiling {SOURCE.name} failed: {proc.stderr.strip()}")
+                os.replace(out, target)  # atomic: concurrent first uses do not see a half-written file
+        lib = ctypes.CDLL(str(target))
+        lib.ambex_run.restype = ctypes.c_int
+        lib.ambex_run.argtypes = [ctypes.POINTER(Op), ctypes.c_int, ctypes.c_long, ctypes.c_long, ctypes.c_double,
+                                  ctypes.c_double, ctypes.POINTER(ctypes.c_void_p), ctypes.c_int, ctypes.c_int,
+                                  ctypes.c_void_p, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_int)]
+        _LIB = lib
+    except (OSError, RuntimeError) as exc:
+        _LIB_ERROR = str(exc)
+        warnings.warn(f"ambex: the native executor is not available ({exc}); the master runs in Python")
+    return _LIB
+
+
+def library_error() -> str | None:
+    return _LIB_ERROR
+
+
+class _TracedComponent:
+    def __init__(self, name: str, trace: list):
+        self.name = name
+        self._trace = trace
+
+    def do_step(self, t: float, h: float) -> None:
+        self._trace.append(("step", self.name, t, h))
+
+
+class _Tracer:
+    """Stands in for an Execution while an algorithm's step runs, recording what it calls."""
+
+    def __init__(self, ex: Execution):
+        self._ex = ex
+        self.trace: list[tuple] = []
+        self.components = {n: _TracedComponent(n, self.trace) for n in ex.names}
+
+    def __getattr__(self, name):  # orders, sources, feedthrough, routes, ... as the Execution has them
+        return getattr(self._ex, name)
+
+    def set_inputs(self, name: str, t: float) -> None:
+        self.trace.append(("set", name))
+
+    def read_outputs(self, name: str, t: float) -> None:
+        self.trace.append(("get", name))
+
+    def refresh(self, t: float, read: bool = True) -> None:
+        Execution.refresh(self, t, read)
+
+
+def _address(func) -> int:
+    return ctypes.cast(func, ctypes.c_void_p).value
+
+
+class NativeLoop:
+    """One traced communication step of `algorithm` on `ex`, ready to be repeated by ambex_run."""
+
+    def __init__(self, ex: Execution, algorithm, h: float, record_slots: list[tuple[object, int]]):
+        tracer = _Tracer(ex)
+        algorithm.step(tracer, 0.0, h)
+        ops = []
+        self.meaning: list[tuple[str, str, str | None]] = []  # per op: component, FMI function, variables
+        for entry in tracer.trace:
+            kind, name = entry[0], entry[1]
+            comp = ex.components[name]
+            if kind == "step":
+                ops.append(Op(OP_DO_STEP, 0, _address(comp._do_step), comp._c, None, None, None, None,
+                              entry[2], entry[3]))
+                self.meaning.append((name, "fmi2DoStep", None))
+            elif kind == "get":
+                buf = ex.outputs[name]
+                if buf is None:
+                    continue
+                ops.append(Op(OP_GET_REAL, buf.n, _address(comp._get_real), comp._c, ctypes.addressof(buf.vrs),
+                              ctypes.addressof(buf.vals), None, None, 0.0, 0.0))
+                self.meaning.append((name, "fmi2GetReal", None))
+            elif kind == "set":
+                routes = ex.routes[name]
+                if not routes:
+                    continue
+                for r in routes:
+                    ops.append(Op(OP_COPY, 0, None, None, None, None, _slot(r.src_vals, r.src_index),
+                                  _slot(r.dst_vals, r.dst_index), 0.0, 0.0))
+                    self.meaning.append((name, "route", None))
+                buf = ex.inputs[name]
+                ops.append(Op(OP_SET_REAL, buf.n, _address(comp._set_real), comp._c, ctypes.addressof(buf.vrs),
+                              ctypes.addressof(buf.vals), None, None, 0.0, 0.0))
+                self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names)))
+        self.ops = (Op * len(ops))(*ops)
+        self.n_ops = len(ops)
+        self.record = (ctypes.c_void_p * max(1, len(record_slots)))(*[_slot(v, i) for v, i in record_slots])
+        self.n_record = len(record_slots)
+        self._lib = library()
+
+    def run(self, first_step: int, n_steps: int, t0: float, h: float, decimation: int, rows: np.ndarray):
+        """Run n_steps; returns (status, steps_done, failed op meaning or None)."""
+        done = ctypes.c_long(0)
+        failed = ctypes.c_int(-1)
+        status = self._lib.ambex_run(self.ops, self.n_ops, first_step, n_steps, t0, h, self.record, self.n_record,
+                                     decimation, rows.ctypes.data, ctypes.byref(done), ctypes.byref(failed))
+        meaning = self.meaning[failed.value] if status else None
+        return status, done.value, meaning
+
+
+def _slot(values, index: int) -> int:
+    return ctypes.addressof(values) + index * ctypes.sizeof(ctypes.c_double)
+
+
+def can_run(ex: Execution, algorithm) -> bool:
+    """Whether this algorithm on this system can use the native loop (Real-only buffers, traceable)."""
+    if not getattr(algorithm, "traceable", False) or library() is None:
+        return False
+    buffers = [b for b in list(ex.outputs.values()) + list(ex.inputs.values()) if b is not None]
+    return all(b.real_only for b in buffers)

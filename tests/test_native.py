@@ -1,0 +1,55 @@
+"""The compiled inner loop (ambex.native) gives the same numbers as the Python master, and the same errors."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ambex import SimulationError, load_system
+from ambex import native
+from ambex.master import run_system
+from ambex.systems import write_default_ssp
+
+from fmu_factory import CONSTANT_CURRENT, build_test_fmu
+
+RECORD = ["BearingPedestal.a_y_p", "BearingPedestal.dy_sp", "AmbActuator.F_MY", "BiasCurrent.i1"]
+
+
+@pytest.fixture(scope="module")
+def system(fmu_dir):
+    if native.library() is None:
+        pytest.skip(f"no native executor: {native.library_error()}")
+    return load_system(write_default_ssp(fmu_dir)).system
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "jacobi-classic"])
+def test_native_and_python_loops_agree_bit_for_bit(system, algorithm):
+    fast = run_system(system, stop_time=0.05, algorithm=algorithm, record=RECORD, decimation=3)
+    slow = run_system(system, stop_time=0.05, algorithm=algorithm, record=RECORD, decimation=3, native=False)
+    assert fast.metadata["executor"] == "native" and slow.metadata["executor"] == "python"
+    assert fast.data.shape == slow.data.shape == (1000 // 3 + 1, 1 + len(RECORD))
+    np.testing.assert_array_equal(fast.data, slow.data)
+
+
+def test_untraceable_algorithm_stays_in_python(fmu_dir):
+    from ambex.systems import write_split_ssp
+    res = run_system(load_system(write_split_ssp(fmu_dir)).system, stop_time=0.002, algorithm="coupled",
+                     record=["Pedestal.a_y_p"])
+    assert res.metadata["executor"] == "python"
+
+
+@pytest.mark.parametrize("use_native", [True, False])
+def test_error_mid_run_is_the_same_in_both_loops(system, tmp_path, use_native):
+    from ambex.api import Simulation
+    sim = Simulation(system)
+    sim.replace("BiasCurrent", build_test_fmu(CONSTANT_CURRENT.format(name="Failing", current=1.0, unit="A"),
+                                              "Failing", tmp_path))
+    sim.set("BiasCurrent.fail_at", 0.003)
+    with pytest.raises(SimulationError) as info:
+        run_system(sim.system, stop_time=0.01, record=RECORD, native=use_native, out_dir=tmp_path / "out")
+    err = info.value
+    assert str(err).startswith("BiasCurrent: fmi2DoStep returned fmi2Error at t = 0.003 s: ")
+    assert "test failure requested by fail_at = 0.003 s" in str(err)
+    assert err.results.metadata["executor"] == ("native" if use_native else "python")
+    assert len(err.results.time) == 61  # t = 0 ... 0.003 s
+    rows = np.loadtxt(tmp_path / "out" / "results.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(rows, err.results.data)
