@@ -218,6 +218,10 @@ class _StopOnSigint:
 
 
 def _partial(recorder, metadata, reason, t, exc) -> Results:
+    if isinstance(exc, ComponentError) and exc.time is not None:
+        t = exc.time
+    elif recorder is not None and recorder.rows_recorded:
+        t = recorder.last_time
     metadata.update(completed=False, error=reason, stopped_at=t)
     if isinstance(exc, ComponentError):
         metadata.update(error_component=exc.component, error_function=exc.function, error_variable=exc.variable)

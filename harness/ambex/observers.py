@@ -55,6 +55,16 @@ class Recorder:
             self.flush()
 
     @property
+    def rows_recorded(self) -> int:
+        return sum(c.shape[0] for c in self.chunks) + self._row
+
+    @property
+    def last_time(self) -> float:
+        if self._row:
+            return float(self._chunk[self._row - 1, 0])
+        return float(self.chunks[-1][-1, 0])
+
+    @property
     def real_only(self) -> bool:
         return all(k is None for _, _, k in self._copies)
 
