@@ -30,11 +30,26 @@ def test_native_and_python_loops_agree_bit_for_bit(system, algorithm):
     np.testing.assert_array_equal(fast.data, slow.data)
 
 
-def test_untraceable_algorithm_stays_in_python(fmu_dir):
+def test_coupled_split_system_agrees_bit_for_bit(fmu_dir):
+    """The multirate algorithm's inner steps and trapezoidal holds, traced and repeated in C."""
     from ambex.systems import write_split_ssp
-    res = run_system(load_system(write_split_ssp(fmu_dir)).system, stop_time=0.002, algorithm="coupled",
-                     record=["Pedestal.a_y_p"])
-    assert res.metadata["executor"] == "python"
+    split = load_system(write_split_ssp(fmu_dir)).system
+    rec = ["Pedestal.a_y_p", "Bearing.F_by", "AmbActuator.F_MY"]
+    fast = run_system(split, stop_time=0.02, algorithm="coupled", record=rec)
+    slow = run_system(split, stop_time=0.02, algorithm="coupled", record=rec, native=False)
+    assert fast.metadata["executor"] == "native" and slow.metadata["executor"] == "python"
+    np.testing.assert_array_equal(fast.data, slow.data)
+
+
+def test_untraceable_algorithm_stays_in_python(system):
+    from ambex.algorithms import Jacobi
+
+    class Stepwise(Jacobi):
+        traceable = False  # e.g. an algorithm whose calls depend on the values it sees
+
+    fast = run_system(system, stop_time=0.005, algorithm=Stepwise(), record=RECORD)
+    assert fast.metadata["executor"] == "python"
+    np.testing.assert_array_equal(fast.data, run_system(system, stop_time=0.005, record=RECORD).data)
 
 
 @pytest.mark.parametrize("use_native", [True, False])

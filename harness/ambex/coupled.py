@@ -119,8 +119,10 @@ class Coupled:
         return members, held, evaluation, late
 
     # ------------------------------------------------------------------ stepping
+    traceable = True  # the same calls every step (ambex.native repeats them in C)
+
     def step(self, ex: Execution, t: float, h: float) -> None:
-        if self._ex is not ex:
+        if self._ex is not getattr(ex, "execution", ex):  # (a tracer stands for the Execution it records)
             self.initialize(ex)
         comps = ex.components
         for n in self._outer:  # inputs of time t, outputs held over H for the groups
@@ -131,15 +133,10 @@ class Coupled:
         for members, held, evaluation, late in self._plans:
             for j in range(m):
                 tj = t + j * hi
-                snap = {n: [r.src_vals[r.src_index] for r in held[n]] for n in members if held[n]}
+                snap = {n: ex.take(held[n]) for n in members if held[n]}
                 for n in members:
-                    routes = held[n]
-                    if routes:
-                        start = snap[n]
-                        for k, r in enumerate(routes):
-                            end = r.src_vals[r.src_index]
-                            r.dst_vals[r.dst_index] = 0.5 * (start[k] + end) if mean else end
-                        ex.inputs[n].write(tj)
+                    if held[n]:
+                        ex.set_inputs_held(n, held[n], snap[n], mean, tj)
                     comps[n].do_step(tj, hi)
                     ex.read_outputs(n, tj + hi)
                 if j < m - 1:  # an inner communication point: route within the group, outer inputs held

@@ -210,6 +210,18 @@ class Execution:
                 r.dst_vals[r.dst_index] = r.src_vals[r.src_index]
             self.inputs[name].write(t)
 
+    def take(self, routes: list[Route]) -> list[float]:
+        """The current values of the routes' sources (to hold them over a step, see set_inputs_held)."""
+        return [r.src_vals[r.src_index] for r in routes]
+
+    def set_inputs_held(self, name: str, routes: list[Route], start: list[float], mean: bool, t: float) -> None:
+        """Set `name`'s inputs on `routes` to the mean of `start` (from `take`) and the sources' values now
+        (a trapezoidal hold over the step just taken by the sources), or to the values now; then write."""
+        for k, r in enumerate(routes):
+            end = r.src_vals[r.src_index]
+            r.dst_vals[r.dst_index] = 0.5 * (start[k] + end) if mean else end
+        self.inputs[name].write(t)
+
     def read_outputs(self, name: str, t: float) -> None:
         buf = self.outputs[name]
         if buf is not None:

@@ -21,14 +21,15 @@ import numpy as np
 
 from .execution import Execution
 
-OP_DO_STEP, OP_GET_REAL, OP_SET_REAL, OP_COPY = range(4)
+OP_DO_STEP, OP_GET_REAL, OP_SET_REAL, OP_COPY, OP_MEAN = range(5)
 SOURCE = Path(__file__).with_name("native") / "executor.c"
 
 
 class Op(ctypes.Structure):
     _fields_ = [("kind", ctypes.c_int), ("n", ctypes.c_int), ("fn", ctypes.c_void_p), ("component", ctypes.c_void_p),
                 ("vr", ctypes.c_void_p), ("values", ctypes.c_void_p), ("src", ctypes.c_void_p),
-                ("dst", ctypes.c_void_p), ("t_offset", ctypes.c_double), ("step", ctypes.c_double)]
+                ("dst", ctypes.c_void_p), ("src2", ctypes.c_void_p), ("t_offset", ctypes.c_double),
+                ("step", ctypes.c_double)]
 
 
 _LIB = None
@@ -95,7 +96,9 @@ class _Tracer:
 
     def __init__(self, ex: Execution):
         self._ex = ex
+        self.execution = ex
         self.trace: list[tuple] = []
+        self.n_scratch = 0
         self.components = {n: _TracedComponent(n, self.trace) for n in ex.names}
 
     def __getattr__(self, name):  # orders, sources, feedthrough, routes, ... as the Execution has them
@@ -110,6 +113,16 @@ class _Tracer:
     def refresh(self, t: float, read: bool = True) -> None:
         Execution.refresh(self, t, read)
 
+    def take(self, routes) -> list[int]:
+        """Scratch slots that will hold the sources' values at this point of the step."""
+        slots = list(range(self.n_scratch, self.n_scratch + len(routes)))
+        self.n_scratch += len(routes)
+        self.trace.append(("take", routes, slots))
+        return slots
+
+    def set_inputs_held(self, name, routes, start, mean, t) -> None:
+        self.trace.append(("held", name, routes, start, mean))
+
 
 def _address(func) -> int:
     return ctypes.cast(func, ctypes.c_void_p).value
@@ -121,13 +134,35 @@ class NativeLoop:
     def __init__(self, ex: Execution, algorithm, h: float, record_slots: list[tuple[object, int]]):
         tracer = _Tracer(ex)
         algorithm.step(tracer, 0.0, h)
+        self.scratch = (ctypes.c_double * max(1, tracer.n_scratch))()
         ops = []
         self.meaning: list[tuple[str, str, str | None]] = []  # per op: component, FMI function, variables
         for entry in tracer.trace:
-            kind, name = entry[0], entry[1]
+            kind = entry[0]
+            if kind == "take":
+                for r, slot in zip(entry[1], entry[2]):
+                    ops.append(Op(OP_COPY, 0, None, None, None, None, _slot(r.src_vals, r.src_index),
+                                  _slot(self.scratch, slot), None, 0.0, 0.0))
+                    self.meaning.append(("", "hold", None))
+                continue
+            name = entry[1]
             comp = ex.components[name]
-            if kind == "step":
-                ops.append(Op(OP_DO_STEP, 0, _address(comp._do_step), comp._c, None, None, None, None,
+            if kind == "held":
+                _, _, routes, slots, mean = entry
+                for r, slot in zip(routes, slots):
+                    src, dst = _slot(r.src_vals, r.src_index), _slot(r.dst_vals, r.dst_index)
+                    if mean:
+                        ops.append(Op(OP_MEAN, 0, None, None, None, None, _slot(self.scratch, slot), dst, src,
+                                      0.0, 0.0))
+                    else:
+                        ops.append(Op(OP_COPY, 0, None, None, None, None, src, dst, None, 0.0, 0.0))
+                    self.meaning.append((name, "hold", None))
+                buf = ex.inputs[name]
+                ops.append(Op(OP_SET_REAL, buf.n, _address(comp._set_real), comp._c, ctypes.addressof(buf.vrs),
+                              ctypes.addressof(buf.vals), None, None, None, 0.0, 0.0))
+                self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names)))
+            elif kind == "step":
+                ops.append(Op(OP_DO_STEP, 0, _address(comp._do_step), comp._c, None, None, None, None, None,
                               entry[2], entry[3]))
                 self.meaning.append((name, "fmi2DoStep", None))
             elif kind == "get":
@@ -135,7 +170,7 @@ class NativeLoop:
                 if buf is None:
                     continue
                 ops.append(Op(OP_GET_REAL, buf.n, _address(comp._get_real), comp._c, ctypes.addressof(buf.vrs),
-                              ctypes.addressof(buf.vals), None, None, 0.0, 0.0))
+                              ctypes.addressof(buf.vals), None, None, None, 0.0, 0.0))
                 self.meaning.append((name, "fmi2GetReal", None))
             elif kind == "set":
                 routes = ex.routes[name]
@@ -143,11 +178,11 @@ class NativeLoop:
                     continue
                 for r in routes:
                     ops.append(Op(OP_COPY, 0, None, None, None, None, _slot(r.src_vals, r.src_index),
-                                  _slot(r.dst_vals, r.dst_index), 0.0, 0.0))
+                                  _slot(r.dst_vals, r.dst_index), None, 0.0, 0.0))
                     self.meaning.append((name, "route", None))
                 buf = ex.inputs[name]
                 ops.append(Op(OP_SET_REAL, buf.n, _address(comp._set_real), comp._c, ctypes.addressof(buf.vrs),
-                              ctypes.addressof(buf.vals), None, None, 0.0, 0.0))
+                              ctypes.addressof(buf.vals), None, None, None, 0.0, 0.0))
                 self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names)))
         self.ops = (Op * len(ops))(*ops)
         self.n_ops = len(ops)

@@ -12,7 +12,7 @@ typedef int (*do_step_fn)(void *c, double t, double h, int no_set_prior);
 typedef int (*get_real_fn)(void *c, const unsigned int *vr, size_t n, double *values);
 typedef int (*set_real_fn)(void *c, const unsigned int *vr, size_t n, const double *values);
 
-enum { OP_DO_STEP = 0, OP_GET_REAL = 1, OP_SET_REAL = 2, OP_COPY = 3 };
+enum { OP_DO_STEP = 0, OP_GET_REAL = 1, OP_SET_REAL = 2, OP_COPY = 3, OP_MEAN = 4 };
 
 typedef struct {
     int kind;
@@ -21,8 +21,9 @@ typedef struct {
     void *component;         /* fmi2Component */
     const unsigned int *vr;  /* value references (get/set) */
     double *values;          /* buffer (get: written, set: read) */
-    const double *src;       /* copy: source slot */
-    double *dst;             /* copy: destination slot */
+    const double *src;       /* copy, mean: source slot */
+    double *dst;             /* copy, mean: destination slot */
+    const double *src2;      /* mean: second source slot (dst = (src + src2) / 2) */
     double t_offset;         /* do step: start time relative to the communication point */
     double step;             /* do step: step size */
 } Op;
@@ -54,6 +55,10 @@ int ambex_run(const Op *ops, int n_ops, long first_step, long n_steps, double t0
                 break;
             case OP_COPY:
                 *op->dst = *op->src;
+                status = 0;
+                break;
+            case OP_MEAN:
+                *op->dst = 0.5 * (*op->src + *op->src2);
                 status = 0;
                 break;
             default:
