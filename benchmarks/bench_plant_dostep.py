@@ -15,7 +15,6 @@ and the ratios. Target from the issue: <= 20 us per doStep including the FMI cal
 from __future__ import annotations
 
 import argparse
-import ctypes
 import statistics
 import sys
 import tempfile

@@ -4,6 +4,7 @@ Stateless and algebraic: every output follows from the inputs at the same instan
 """
 from ambex_fmukit import Fmi2Slave
 from ambex_model.amb import amb_forces
+from ambex_model.catalog import AMB_PARAMETERS
 from ambex_model.parameters import AMB_DEFAULTS as D0, amb_from_named
 
 INPUTS = ("i1", "i2", "dx", "dy")
@@ -15,12 +16,7 @@ class AmbActuator(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        P = self.parameter
-        P("s", D0["s"], "Nominal air gap s (Table 1)", "m", display_unit="mm", positive=True)
-        P("A", D0["A"], "Pole face area A (Table 1)", "m2", positive=True)
-        P("n_a", D0["n_a"], "Windings of a coil n_a (Table 1)", type="Integer", min=1)
-        P("beta", D0["beta"], "Half angle between two poles beta (Table 1)", "rad", display_unit="deg")
-        P("mu_0", D0["mu_0"], "Vacuum permeability mu_0", "H/m", positive=True)
+        self.parameters_from(AMB_PARAMETERS, D0)
         self.input("i1", 0.0, "Coil current of magnet 1", "A")
         self.input("i2", 0.0, "Coil current of magnet 2", "A")
         self.input("dx", 0.0, "Rotor-stator displacement x_s - x_p", "m", display_unit="um")

@@ -2,15 +2,12 @@
 
 A thin FMI wrapper: it declares the variables and calls ambex_model, where the equations live.
 """
-import math
-
 import numpy as np
 
 from ambex_fmukit import Fmi2Slave
 from ambex_model import dynamics as dyn
-from ambex_model.defects import dent_arc, dent_depth
-from ambex_model.kinematics import fault_frequencies
-from ambex_model.parameters import PLANT_DEFAULTS as D0, BearingGeometry, plant_from_named
+from ambex_model.catalog import BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_PARAMETERS, bearing_characteristics
+from ambex_model.parameters import PLANT_DEFAULTS as D0, plant_from_named
 
 NO_AMB = np.zeros(0)
 
@@ -22,43 +19,14 @@ class BearingPedestal(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        P = self.parameter
-        P("n_balls", D0["n_balls"], "Number of balls N (Table 2)", type="Integer", min=3)
-        P("R", D0["R"], "Outer race radius R (Table 2)", "m", display_unit="mm", positive=True)
-        P("r", D0["r"], "Inner race radius r (Table 2)", "m", display_unit="mm", positive=True)
-        P("d_b", D0["d_b"], "Ball diameter d_b (Table 2)", "m", display_unit="mm", positive=True)
-        P("D", D0["D"], "Pitch diameter D (Table 2)", "m", display_unit="mm", positive=True)
-        P("alpha", D0["alpha"], "Contact angle alpha (Table 2); enters eq. (27) only", "rad", display_unit="deg")
-        P("K_b", D0["K_b"], "Hertz contact stiffness K_b, eq. (4) (Table 2)", "N/m1.5", positive=True)
-        P("r_0", D0["r_0"], "Radial clearance r_0, eq. (1) (Table 2)", "m", display_unit="um", min=0.0)
-        P("m_s", D0["m_s"], "Mass of shaft and inner race m_s (Table 2)", "kg", positive=True)
-        P("c_s", D0["c_s"], "Bearing damping c_s, eqs. (18)-(19) (Table 2)", "N.s/m", min=0.0)
-        P("m_p", D0["m_p"], "Pedestal mass m_p (Table 2)", "kg", positive=True)
-        P("K_p", D0["K_p"], "Pedestal stiffness K_p (Table 2)", "N/m", positive=True)
-        P("c_p", D0["c_p"], "Pedestal damping c_p (Table 2)", "N.s/m", min=0.0)
-        P("g", D0["g"], "Gravitational acceleration, acting in -y", "m/s2")
-        P("dent_length", D0["dent_length"], "Length l of the inner-race dent, eqs. (9)-(10); 0 = healthy bearing", "m",
-          display_unit="mm", min=0.0)
-        P("dent_phase", D0["dent_phase"], "Angle of the dent's centre at t = 0, measured like the ball angles of eq. (2)",
-          "rad", display_unit="deg")
-        P("shaft_speed", D0["shaft_speed"], "Shaft speed omega_s", "rpm", min=0.0)
-        P("F_u", D0["F_u"], "Unbalance force amplitude F_u, eqs. (18)-(19) (no value in the paper)", "N")
-        P("h_max", 5e-6, "Largest internal RK4 step; a communication step is split into equal steps no longer "
-          "than this", "s", display_unit="ms", positive=True)
+        self.parameters_from(PLANT_PARAMETERS, D0)
+        self.parameters_from((INTERNAL_STEP,), {"h_max": 5e-6})
         for name, what in (("x_s0", "Initial horizontal shaft position"), ("y_s0", "Initial vertical shaft position"),
                            ("x_p0", "Initial horizontal pedestal position"),
                            ("y_p0", "Initial vertical pedestal position")):
-            P(name, 0.0, what, "m", display_unit="um")
-
-        C = self.calculated
-        C("f_r", "Shaft rotation frequency", "Hz", lambda: self.shaft_speed / 60.0)
-        C("f_BPFI", "Ball pass frequency, inner race, eq. (27)", "Hz", lambda: self._frequencies().bpfi_hz)
-        C("f_BPFO", "Ball pass frequency, outer race", "Hz", lambda: self._frequencies().bpfo_hz)
-        C("f_BSF", "Ball spin frequency", "Hz", lambda: self._frequencies().bsf_hz)
-        C("f_FTF", "Fundamental train (cage) frequency", "Hz", lambda: self._frequencies().ftf_hz)
-        C("dent_depth", "Largest clearance increment d of the dent, eq. (9)", "m",
-          lambda: self._dent()[0], display_unit="um")
-        C("dent_arc", "Central angle phi of the dent, eq. (10)", "rad", lambda: self._dent()[1], display_unit="deg")
+            self.parameter(name, 0.0, what, "m", display_unit="um")
+        for name, what, unit, display in BEARING_CHARACTERISTICS:
+            self.calculated(name, what, unit, lambda name=name: self._characteristics()[name], display_unit=display)
 
         self.input("F_MX", 0.0, "External horizontal force on the shaft (AMB), eq. (18)", "N")
         self.input("F_MY", 0.0, "External vertical force on the shaft (AMB), eq. (19)", "N")
@@ -82,17 +50,8 @@ class BearingPedestal(Fmi2Slave):
         O("dx_sp", "Rotor-stator displacement x_s - x_p", "m", getter=lambda: self.y[0] - self.y[2])
         O("dy_sp", "Rotor-stator displacement y_s - y_p", "m", getter=lambda: self.y[1] - self.y[3])
 
-    def _geometry(self) -> BearingGeometry:
-        return BearingGeometry(self.n_balls, self.R, self.r, self.d_b, self.D, self.alpha)
-
-    def _frequencies(self):
-        return fault_frequencies(self._geometry(), self.shaft_speed / 60.0)
-
-    def _dent(self):
-        l = self.dent_length
-        if l >= self.d_b or l >= 2.0 * self.r:
-            return math.nan, math.nan
-        return dent_depth(0.5 * self.d_b, l), dent_arc(self.r, l)
+    def _characteristics(self) -> dict:
+        return bearing_characteristics({name: getattr(self, name) for name in D0})
 
     def _plant(self):
         return plant_from_named({name: getattr(self, name) for name in D0})

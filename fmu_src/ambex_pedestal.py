@@ -11,6 +11,7 @@ import numpy as np
 from ambex_fmukit import Fmi2Slave
 from ambex_model import dynamics as dyn
 from ambex_model import split as sp
+from ambex_model.catalog import INTERNAL_STEP, PLANT_PARAMETERS
 from ambex_model.parameters import PLANT_DEFAULTS as D0
 
 K_P_DEFAULT = D0["K_p"]  # N/m; one line, so that a variant with another stiffness is easy to derive
@@ -23,13 +24,9 @@ class Pedestal(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.parameters_from(PLANT_PARAMETERS, {**D0, "K_p": K_P_DEFAULT}, ("m_p", "K_p", "c_p", "g"))
+        self.parameters_from((INTERNAL_STEP,), {"h_max": 5e-6})
         P = self.parameter
-        P("m_p", D0["m_p"], "Pedestal mass m_p (Table 2)", "kg", positive=True)
-        P("K_p", K_P_DEFAULT, "Pedestal stiffness K_p (Table 2)", "N/m", positive=True)
-        P("c_p", D0["c_p"], "Pedestal damping c_p (Table 2)", "N.s/m", min=0.0)
-        P("g", D0["g"], "Gravitational acceleration, acting in -y", "m/s2")
-        P("h_max", 5e-6, "Largest internal RK4 step; a communication step is split into equal steps no longer "
-          "than this", "s", display_unit="ms", positive=True)
         P("x_p0", 0.0, "Initial horizontal pedestal position", "m", display_unit="um")
         P("y_p0", 0.0, "Initial vertical pedestal position", "m", display_unit="um")
         self.calculated("f_n", "Natural frequency sqrt(K_p/m_p)/(2 pi) of the pedestal alone", "Hz",

@@ -4,19 +4,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-try:
-    import ambex  # noqa: F401
-except ImportError:  # package not installed: use the source tree
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "harness"))
-
-from ambex import diagnose_cmd  # noqa: E402
-from ambex.diagnosis import BEARINGS, fault_frequencies  # noqa: E402
+from ambex import diagnose_cmd
+from ambex.diagnosis import BEARINGS, fault_frequencies
 
 
 def parse(argv):

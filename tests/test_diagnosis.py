@@ -4,18 +4,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-try:
-    import ambex  # noqa: F401
-except ImportError:  # package not installed: use the source tree
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "harness"))
-
-from ambex.diagnosis import (  # noqa: E402
+from ambex.diagnosis import (
     BEARINGS,
     DEFAULT_THRESHOLD_DB,
     BearingGeometry,

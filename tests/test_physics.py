@@ -489,7 +489,6 @@ import os  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import textwrap  # noqa: E402
-import time  # noqa: E402
 
 KERNEL_RUN = textwrap.dedent("""
     import json, math, sys, types

@@ -99,6 +99,14 @@ class AmbexSlave(_PythonFmuSlave):
         return self.declare(name, type, "parameter", description, unit=unit, start=start,
                             variability="tunable" if tunable else "fixed", **kw)
 
+    def parameters_from(self, infos, defaults: dict, names=None) -> None:
+        """Declare the parameters described by `infos` (objects with name, description, unit, display_unit,
+        type, positive, min), those in `names` only if given, with start values from `defaults`."""
+        for info in infos:
+            if names is None or info.name in names:
+                self.parameter(info.name, defaults[info.name], info.description, info.unit, type=info.type,
+                               display_unit=info.display_unit, positive=info.positive, min=info.min)
+
     def calculated(self, name, description, unit, getter, **kw):
         return self.declare(name, "Real", "calculatedParameter", description, unit=unit, getter=getter,
                             initial="calculated", **kw)

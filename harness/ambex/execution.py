@@ -10,8 +10,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .component import Buffer, ComponentError, FmuComponent
-from .structure import Connection, SystemStructure
+from .component import Buffer, FmuComponent
+from .structure import SystemStructure
 
 
 class IncompatibleComponent(ValueError):

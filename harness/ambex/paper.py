@@ -489,7 +489,7 @@ def format_table(s: dict) -> str:
                           ("BPFI", "BPFI", "bpfi_amplitude_ratio"), ("BPFI+f_r", "BPFI+f_r", "bpfi_plus_fr_amplitude_ratio")):
         exp = w["lines"][key]["expected_hz"]
         add(f"{name} {exp:.1f} Hz: found (Hz)", lambda c, k=key: f"{c['lines'][k]['found_hz']:.2f}")
-        add(f"  envelope amp (m/s2)", lambda c, k=key: f"{c['lines'][k]['amplitude_m_s2']:.4g}", f"{amp[rk]:.2f}x")
+        add("  envelope amp (m/s2)", lambda c, k=key: f"{c['lines'][k]['amplitude_m_s2']:.4g}", f"{amp[rk]:.2f}x")
     add("inner-race indicator (dB)", lambda c: f"{c['diagnosis']['indicators_db']['inner race']:.1f}",
         f"{amp['inner_race_indicator_diff_db']:+.1f} dB")
     add("classification", lambda c: c["diagnosis"]["classification"])

@@ -1,0 +1,83 @@
+"""What each named parameter of the model is: description, unit and physical bounds (no FMI here).
+
+One table for every FMU that declares these parameters (BearingPedestal, Bearing, Pedestal, AmbActuator),
+so that they describe them identically; the defaults are PLANT_DEFAULTS / AMB_DEFAULTS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .defects import dent_arc, dent_depth
+from .kinematics import fault_frequencies
+from .parameters import BearingGeometry
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    name: str
+    description: str
+    unit: str | None = None
+    display_unit: str | None = None
+    type: str = "Real"
+    positive: bool = False  # > 0, a bound an inclusive minimum cannot say
+    min: float | None = None
+
+
+PLANT_PARAMETERS = (
+    ParameterInfo("n_balls", "Number of balls N (Table 2)", type="Integer", min=3),
+    ParameterInfo("R", "Outer race radius R (Table 2)", "m", "mm", positive=True),
+    ParameterInfo("r", "Inner race radius r (Table 2)", "m", "mm", positive=True),
+    ParameterInfo("d_b", "Ball diameter d_b (Table 2)", "m", "mm", positive=True),
+    ParameterInfo("D", "Pitch diameter D (Table 2)", "m", "mm", positive=True),
+    ParameterInfo("alpha", "Contact angle alpha (Table 2); enters eq. (27) only", "rad", "deg"),
+    ParameterInfo("K_b", "Hertz contact stiffness K_b, eq. (4) (Table 2)", "N/m1.5", positive=True),
+    ParameterInfo("r_0", "Radial clearance r_0, eq. (1) (Table 2)", "m", "um", min=0.0),
+    ParameterInfo("m_s", "Mass of shaft and inner race m_s (Table 2)", "kg", positive=True),
+    ParameterInfo("c_s", "Bearing damping c_s, eqs. (18)-(19) (Table 2)", "N.s/m", min=0.0),
+    ParameterInfo("m_p", "Pedestal mass m_p (Table 2)", "kg", positive=True),
+    ParameterInfo("K_p", "Pedestal stiffness K_p (Table 2)", "N/m", positive=True),
+    ParameterInfo("c_p", "Pedestal damping c_p (Table 2)", "N.s/m", min=0.0),
+    ParameterInfo("g", "Gravitational acceleration, acting in -y", "m/s2"),
+    ParameterInfo("dent_length", "Length l of the inner-race dent, eqs. (9)-(10); 0 = healthy bearing", "m", "mm",
+                  min=0.0),
+    ParameterInfo("dent_phase", "Angle of the dent's centre at t = 0, measured like the ball angles of eq. (2)",
+                  "rad", "deg"),
+    ParameterInfo("shaft_speed", "Shaft speed omega_s", "rpm", min=0.0),
+    ParameterInfo("F_u", "Unbalance force amplitude F_u, eqs. (18)-(19) (no value in the paper)", "N"),
+)
+
+AMB_PARAMETERS = (
+    ParameterInfo("s", "Nominal air gap s (Table 1)", "m", "mm", positive=True),
+    ParameterInfo("A", "Pole face area A (Table 1)", "m2", positive=True),
+    ParameterInfo("n_a", "Windings of a coil n_a (Table 1)", type="Integer", min=1),
+    ParameterInfo("beta", "Half angle between two poles beta (Table 1)", "rad", "deg"),
+    ParameterInfo("mu_0", "Vacuum permeability mu_0", "H/m", positive=True),
+)
+
+INTERNAL_STEP = ParameterInfo("h_max", "Largest internal RK4 step; a communication step is split into equal steps "
+                                       "no longer than this", "s", "ms", positive=True)
+
+# Quantities that follow from the bearing's parameters: (name, description, unit, display unit).
+BEARING_CHARACTERISTICS = (
+    ("f_r", "Shaft rotation frequency", "Hz", None),
+    ("f_BPFI", "Ball pass frequency, inner race, eq. (27)", "Hz", None),
+    ("f_BPFO", "Ball pass frequency, outer race", "Hz", None),
+    ("f_BSF", "Ball spin frequency", "Hz", None),
+    ("f_FTF", "Fundamental train (cage) frequency", "Hz", None),
+    ("dent_depth", "Largest clearance increment d of the dent, eq. (9)", "m", "um"),
+    ("dent_arc", "Central angle phi of the dent, eq. (10)", "rad", "deg"),
+)
+
+
+def bearing_characteristics(v: dict) -> dict[str, float]:
+    """The BEARING_CHARACTERISTICS for FMU-named values `v`; NaN where the values admit none (no checks here)."""
+    geometry = BearingGeometry(int(v["n_balls"]), v["R"], v["r"], v["d_b"], v["D"], v["alpha"])
+    f = fault_frequencies(geometry, v["shaft_speed"] / 60.0)
+    length = v["dent_length"]
+    if 0 <= length < v["d_b"] and length < 2.0 * v["r"]:
+        depth, arc = dent_depth(0.5 * v["d_b"], length), dent_arc(v["r"], length)
+    else:
+        depth = arc = math.nan
+    return {"f_r": f.shaft_hz, "f_BPFI": f.bpfi_hz, "f_BPFO": f.bpfo_hz, "f_BSF": f.bsf_hz, "f_FTF": f.ftf_hz,
+            "dent_depth": depth, "dent_arc": arc}
