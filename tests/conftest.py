@@ -1,9 +1,9 @@
-"""Shared fixtures: the three ambex FMUs built once per session, and fmpy instances with a recording logger.
+"""Shared fixtures: the ambex FMUs built once per session, and fmpy instances with a recording logger.
 
 Kept generic so that any test (foundation, master, SSP) can reuse it:
 
-- ``fmu_dir``   session-scoped folder holding BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu, built
-                with ``ambex.build.build_fmu`` (the FMUs only, not the SSP);
+- ``fmu_dir``   session-scoped folder holding every FMU of ``ambex.build.FMUS`` (BearingPedestal, AmbActuator,
+                BiasCurrent, Bearing, Pedestal), built with ``ambex.build.build_fmu`` (the FMUs only, not the SSP);
 - ``fmu_paths`` the same as ``{model identifier: path}``;
 - ``open_fmu``  a factory ``open_fmu(path, start_values=None, initialize=True, instance_name=None)`` returning
                 an :class:`FmuInstance` (a fresh extraction, instantiated through ``fmpy.fmi2.FMU2Slave``
@@ -39,7 +39,7 @@ FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 # --------------------------------------------------------------------------------------------- building
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
-    """A folder with the three ambex FMUs, built once per test session with ``build_fmu``."""
+    """A folder with the ambex FMUs, built once per test session with ``build_fmu``."""
     from ambex.build import FMUS, build_fmu
 
     out = tmp_path_factory.mktemp("ambex_fmus")

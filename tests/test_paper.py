@@ -210,3 +210,15 @@ def test_missing_default_system_is_built(tmp_path):
         assert (path.parent / name).is_file()
     with pytest.raises(FileNotFoundError):
         paper._system_path(tmp_path / "elsewhere.ssp", quiet=True)
+
+
+def test_cli_paper_writes_the_files(system_path, tmp_path):
+    """`ambex paper` as the README's first command runs it (here on the session's FMUs)."""
+    from ambex.cli import main
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--system", str(system_path), "--quiet"]) == 0
+    for name in ("fig5ab_acceleration.png", "fig5c_envelope.png", "envelope_zoom.png", "summary.json",
+                 "with_amb.csv", "with_amb.json", "without_amb.csv", "without_amb.json"):
+        assert (out / name).stat().st_size > 0, name
+    s = json.loads((out / "summary.json").read_text())
+    assert s["cases"]["with_amb"]["diagnosis"]["classification"] == "inner race"
