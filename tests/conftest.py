@@ -23,7 +23,7 @@ from typing import Iterable
 import pytest
 
 import fmpy  # noqa: E402
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402,F401  (re-exported for tests)
 from fmpy.fmi2 import (  # noqa: E402
     FMU2Slave,
@@ -118,10 +118,15 @@ class LogRecorder:
 class FmuInstance:
     """One FMU instance driven through ``fmpy.fmi2.FMU2Slave``, addressed by variable name."""
 
-    def __init__(self, path: Path, unzip_dir: Path, instance_name: str = "instance", logging_on: bool = False):
+    def __init__(self, path: Path, unzip_dir: Path | None = None, instance_name: str = "instance",
+                 logging_on: bool = False):
+        from ambex.component import unpacked
+
         self.path = Path(path)
         self.md = read_model_description(str(path))
-        extract(str(path), unzipdir=str(unzip_dir))
+        # One unpacked copy per FMU for the whole session, as the master does: every new copy of a
+        # pythonfmu library stays loaded (and starts a thread) until the process exits.
+        unzip_dir = unpacked(self.path)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.vr = {name: v.valueReference for name, v in self.variables.items()}
         self.log = LogRecorder()
@@ -207,7 +212,7 @@ def open_fmu(tmp_path):
                 instance_name: str | None = None, logging_on: bool = False) -> FmuInstance:
         k = next(counter)
         name = instance_name or f"{Path(path).stem}{k}"
-        inst = FmuInstance(path, tmp_path / f"unzip_{Path(path).stem}_{k}", name, logging_on)
+        inst = FmuInstance(path, None, name, logging_on)
         made.append(inst)
         if initialize:
             inst.initialize(start_values)

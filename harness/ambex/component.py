@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import hashlib
+import tempfile
+import threading
 import weakref
 from collections import deque
 from dataclasses import dataclass
@@ -50,6 +53,32 @@ class Variable:
 
 
 _LIVE: "weakref.WeakSet[FmuComponent]" = weakref.WeakSet()
+# ctypes logger callbacks handed to FMUs are kept for the life of the process: pythonfmu's library is never
+# unloaded and may still hold a callback after its instance was freed.
+_KEPT_CALLBACKS: list = []
+_UNPACKED: dict[str, Path] = {}
+_UNPACK_ROOT: tempfile.TemporaryDirectory | None = None
+_UNPACK_LOCK = threading.Lock()
+
+
+def unpacked(fmu_path: Path) -> Path:
+    """The folder this process unpacked `fmu_path` into, unpacking it on first use.
+
+    One folder per FMU content for the whole process, kept until it exits: every instance of the same FMU
+    then uses the same shared library. (pythonfmu's library stays loaded once loaded; unpacking anew for
+    each run piled up copies of it, and overwriting a loaded one crashes the host.)
+    """
+    global _UNPACK_ROOT
+    digest = hashlib.sha256(Path(fmu_path).read_bytes()).hexdigest()
+    with _UNPACK_LOCK:
+        folder = _UNPACKED.get(digest)
+        if folder is None:
+            if _UNPACK_ROOT is None:
+                _UNPACK_ROOT = tempfile.TemporaryDirectory(prefix="ambex_fmus_")
+            folder = Path(_UNPACK_ROOT.name) / f"{Path(fmu_path).stem}-{digest[:16]}"
+            extract(str(fmu_path), unzipdir=str(folder))
+            _UNPACKED[digest] = folder
+        return folder
 
 
 @atexit.register
@@ -58,12 +87,17 @@ def _free_live_instances() -> None:
     # down under its feet (heap corruption at exit); free them while Python still runs.
     for comp in list(_LIVE):
         comp.terminate_and_free()
+    if _UNPACK_ROOT is not None:
+        try:
+            _UNPACK_ROOT.cleanup()
+        except OSError:
+            pass
 
 
 class FmuComponent:
     """A loaded FMU: its modelDescription, its variables by name, and an fmpy instance."""
 
-    def __init__(self, name: str, fmu_path: Path, unzip_root: Path | None = None):
+    def __init__(self, name: str, fmu_path: Path):
         self.name = name
         self.fmu_path = Path(fmu_path)
         if not self.fmu_path.is_file():
@@ -81,7 +115,7 @@ class FmuComponent:
                                                                             is not None else None),
                                               v.description)
         self._feedthrough = self._read_feedthrough()
-        self.unzip_dir = Path(unzip_root) / name if unzip_root is not None else None
+        self.unzip_dir: Path | None = None  # set when instantiated
         self.messages: deque[str] = deque(maxlen=20)
         self.warnings: list[str] = []
         self._instance: FMU2Slave | None = None
@@ -124,9 +158,10 @@ class FmuComponent:
             self.warnings.append(text)
 
     def instantiate(self) -> None:
-        if self.unzip_dir is None:
-            raise ComponentError(self.name, "fmi2Instantiate", None, None, ["no folder to unpack the FMU into"])
-        extract(str(self.fmu_path), unzipdir=str(self.unzip_dir))
+        try:
+            self.unzip_dir = unpacked(self.fmu_path)
+        except Exception as exc:  # not a zip, unreadable, ...
+            raise ComponentError(self.name, "unpack", None, None, [f"cannot unpack {self.fmu_path}: {exc}"]) from None
         cb = fmi2CallbackFunctions()
         self._logger_ref = fmi2CallbackLoggerTYPE(self._log)
         cb.logger = self._logger_ref
@@ -135,6 +170,7 @@ class FmuComponent:
         # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
         # messages to the last one created.
         self._callbacks = cb
+        _KEPT_CALLBACKS.append((cb, self._logger_ref))
         inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         try:

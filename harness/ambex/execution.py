@@ -6,9 +6,7 @@ bearings and does not decide how time advances.
 """
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 from .component import Buffer, FmuComponent
 from .structure import SystemStructure
@@ -75,17 +73,12 @@ class Route:
 class Execution:
     """The FMU instances of a system, wired, between instantiation and termination."""
 
-    def __init__(self, system: SystemStructure, record: dict[str, list[str]] | None = None,
-                 unzip_root: Path | None = None):
+    def __init__(self, system: SystemStructure, record: dict[str, list[str]] | None = None):
         system.validate_names()
         self.system = system
-        self._tmp = None
-        if unzip_root is None:
-            self._tmp = tempfile.TemporaryDirectory(prefix="ambex_run_")
-            unzip_root = Path(self._tmp.name)
         self.components: dict[str, FmuComponent] = {}
         for comp_def in system.components:
-            self.components[comp_def.name] = FmuComponent(comp_def.name, comp_def.fmu_path, unzip_root)
+            self.components[comp_def.name] = FmuComponent(comp_def.name, comp_def.fmu_path)
         check_fit(system, self.components)
         self.names = [c.name for c in system.components]
         self.record = {n: list((record or {}).get(n, [])) for n in self.names}
@@ -247,9 +240,3 @@ class Execution:
     def terminate(self) -> None:
         for comp in self.components.values():
             comp.terminate_and_free()
-        if self._tmp is not None:
-            try:
-                self._tmp.cleanup()
-            except OSError:
-                pass
-            self._tmp = None
