@@ -97,6 +97,7 @@ class Bearing(Fmi2Slave):
             self._contact()
 
     def on_state_restored(self):
+        self._substep_for = None  # h_max may have been restored to another value
         if self.initialized:
             self._pack()
 

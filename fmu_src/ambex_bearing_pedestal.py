@@ -75,6 +75,7 @@ class BearingPedestal(Fmi2Slave):
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
 
     def on_state_restored(self):
+        self._substep_for = None  # h_max may have been restored to another value
         if self.initialized:
             self._pack()
 

@@ -71,6 +71,7 @@ class Pedestal(Fmi2Slave):
             self._accelerate()
 
     def on_state_restored(self):
+        self._substep_for = None  # h_max may have been restored to another value
         if self.initialized:
             self._pack()
 

@@ -48,7 +48,7 @@ def write_csv(path: Path, duration=0.6, sidecar=True, seed=0) -> Path:
     other = rng.standard_normal(n)
     t_offset = 0.6  # results usually start after a settling time
     np.savetxt(path, np.column_stack([t + t_offset, other, x]), delimiter=",",
-               header="time,Shaft.omega,BearingPedestal.a_p_y", comments="", fmt="%.9g")
+               header="time,Shaft.omega,BearingPedestal.a_y_p", comments="", fmt="%.9g")
     if sidecar:
         path.with_suffix(".json").write_text(json.dumps({"parameters": {"shaft_speed_rpm": 60 * FR}}))
     return path
@@ -93,7 +93,7 @@ def test_csv_with_sidecar(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     d = json.loads(js.read_text())
-    assert d["input"]["signal"] == "BearingPedestal.a_p_y"
+    assert d["input"]["signal"] == "BearingPedestal.a_y_p"
     assert d["input"]["rpm"] == 1800.0 and "sidecar" in d["input"]["rpm_source"]
     assert d["fs_hz"] == pytest.approx(FS, rel=1e-6)
     assert d["resolution_hz"] == pytest.approx(FS / 12000)
@@ -128,7 +128,7 @@ def test_csv_missing_signal_lists_columns(tmp_path, capsys):
     rc = diagnose_cmd.run(parse([csv, "--signal", "Foo.bar"]))
     err = capsys.readouterr().err
     assert rc == 2
-    assert "BearingPedestal.a_p_y" in err and "Shaft.omega" in err
+    assert "BearingPedestal.a_y_p" in err and "Shaft.omega" in err
 
 
 @pytest.mark.parametrize("extra", [["--band", "5,x"], ["--band", "3000,1000"], ["--geometry", "10,18,3.18,0"],

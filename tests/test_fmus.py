@@ -17,7 +17,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from conftest import FMI2_ERROR, all_finite
+from conftest import FMI2_ERROR, FMI2_FATAL, all_finite
 
 # Table 2 / Table 1, written out here
 M_S, M_P, K_P, G = 1.2, 2.0, 1.5e7, 9.81
@@ -540,3 +540,30 @@ def test_many_refused_calls_on_one_instance(fmu_paths, open_fmu):
     a.set(dx=0.0)
     a.step(1e-3)
     assert rel(amb_out(a)["F_MY"], -2 * magnet(1.0, GAP_S) * C2B) < 1e-12
+
+
+def test_huge_step_is_an_error_not_a_crash_or_a_hang(fmu_paths, open_fmu):
+    """A step that would need more than 1e7 internal RK4 steps is refused with the range (review finding)."""
+    p = open_fmu(fmu_paths[PLANT], instance_name="plant")
+    expect_error(lambda: p.fmu.doStep(0.0, 1e30), p,
+                 r"communication step size = 1e\+30 is outside its allowed range: <= 1e\+07 internal steps")
+    assert p.log.texts(status=FMI2_FATAL) == []  # an error, not an internal error
+    p.step(1e-4)  # the FMU is still at t = 0 and works
+    assert all_finite(p.get_reals(["y_p", "a_y_p"]))
+
+
+def test_state_saved_in_initialization_mode_restores_into_a_running_instance(fmu_paths, open_fmu):
+    """The mode is not part of the FMU state: restoring an initialization-mode state rewinds the values,
+    it does not undo exitInitializationMode (review finding: the instance refused every step after)."""
+    p = open_fmu(fmu_paths[PLANT], initialize=False, instance_name="plant")
+    p.setup()
+    p.enter_init()
+    s0 = p.fmu.getFMUstate()
+    p.exit_init()
+    p.step(1e-4)
+    first = p.get_reals(["y_s", "a_y_p"])
+    p.fmu.setFMUstate(s0)
+    p.time = 0.0
+    p.step(1e-4)
+    assert p.get_reals(["y_s", "a_y_p"]) == first
+    expect_error(lambda: p.set(K_b=1e9), p, r"K_b is a fixed parameter and can only be set before initialization")

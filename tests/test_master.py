@@ -205,3 +205,17 @@ def test_ctrl_c_keeps_results_marked_incomplete(ssp, tmp_path):
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert rows.shape[0] == meta["rows"] > 1000
     assert np.all(np.diff(rows[:, 0]) > 0)
+
+
+def test_shipped_build_is_rebuilt_when_the_sources_change(tmp_path, monkeypatch):
+    """`ambex run default` / `ambex paper` never use FMUs older than fmu_src (a stale shim lost messages)."""
+    from ambex import build
+    out = tmp_path / "fmus"
+    assert not build.is_current(out)
+    build.ensure_built(out, quiet=True)
+    assert build.is_current(out) and (out / "ambex.ssp").is_file()
+    stamp = (out / build.STAMP).stat().st_mtime_ns
+    build.ensure_built(out, quiet=True)  # current: nothing rebuilt
+    assert (out / build.STAMP).stat().st_mtime_ns == stamp
+    monkeypatch.setattr(build, "source_digest", lambda: "sources edited")
+    assert not build.is_current(out)

@@ -23,10 +23,10 @@ def system(fmu_dir):
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "jacobi-classic"])
 def test_native_and_python_loops_agree_bit_for_bit(system, algorithm):
-    fast = run_system(system, stop_time=0.05, algorithm=algorithm, record=RECORD, decimation=3)
-    slow = run_system(system, stop_time=0.05, algorithm=algorithm, record=RECORD, decimation=3, native=False)
+    fast = run_system(system, stop_time=0.048, algorithm=algorithm, record=RECORD, decimation=3)
+    slow = run_system(system, stop_time=0.048, algorithm=algorithm, record=RECORD, decimation=3, native=False)
     assert fast.metadata["executor"] == "native" and slow.metadata["executor"] == "python"
-    assert fast.data.shape == slow.data.shape == (1000 // 3 + 1, 1 + len(RECORD))
+    assert fast.data.shape == slow.data.shape == (960 // 3 + 1, 1 + len(RECORD))
     np.testing.assert_array_equal(fast.data, slow.data)
 
 
@@ -68,3 +68,16 @@ def test_error_mid_run_is_the_same_in_both_loops(system, tmp_path, use_native):
     assert len(err.results.time) == 61  # t = 0 ... 0.003 s
     rows = np.loadtxt(tmp_path / "out" / "results.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(rows, err.results.data)
+
+
+@pytest.mark.parametrize("use_native", [True, False])
+def test_refused_input_is_reported_at_the_time_of_the_call(system, use_native):
+    """A 12 um nominal gap closes after the first step: the AMB refuses its inputs of t = H, in both loops."""
+    from ambex.api import Simulation
+    sim = Simulation(system)
+    sim.set("AmbActuator.s", 1.2e-5)
+    with pytest.raises(SimulationError) as info:
+        run_system(sim.system, stop_time=0.01, record=RECORD, native=use_native)
+    assert str(info.value).startswith("AmbActuator: fmi2SetReal returned fmi2Error at t = 5e-05 s "
+                                      "(variable i1, i2, dx, dy): AmbActuator: gap1 = ")
+    assert info.value.results.metadata["stopped_at"] == pytest.approx(5e-5)

@@ -225,7 +225,8 @@ class AmbexSlave(_PythonFmuSlave):
 
     def _check_settable(self, spec: VarSpec) -> None:
         if spec.causality not in ("parameter", "input"):
-            self.fail(f"{spec.name} is a {spec.causality} and cannot be set")
+            article = "an" if spec.causality[0] in "aeiou" else "a"
+            self.fail(f"{spec.name} is {article} {spec.causality} and cannot be set")
         if spec.variability == "fixed" and self.initialized:
             self.fail(f"{spec.name} is a fixed parameter and can only be set before initialization ends")
 
@@ -323,7 +324,8 @@ class AmbexSlave(_PythonFmuSlave):
     def _state_names(self) -> list[str]:
         names = [s.name for s in self.specs.values() if s.causality in ("parameter", "input")
                  or (s.causality == "output" and hasattr(self, s.name))]
-        return names + ["time", "initialized", *self.internal_state]
+        # Not the mode (initialization or stepping): restoring a state does not undo exitInitializationMode.
+        return names + ["time", *self.internal_state]
 
     def _get_fmu_state(self):
         return self._guarded("fmi2GetFMUstate", lambda: {

@@ -15,7 +15,7 @@ from .amb import amb_forces
 from .contact import hertz_force
 from .defects import clearance_increment, wrap_angle
 from .kinematics import cage_speed
-from .parameters import AmbParameters, PlantParameters
+from .parameters import AmbParameters, ParameterError, PlantParameters
 
 N_STATES = 8
 
@@ -207,7 +207,15 @@ def static_pedestal_deflection(params: PlantParameters, external_fy_n: float = 0
     return (external_fy_n - (params.shaft_mass_kg + params.pedestal_mass_kg) * params.gravity) / params.pedestal_stiffness
 
 
+MAX_SUBSTEPS = 10_000_000  # per communication step: 0.5 min of RK4 here; more is a mistake, not a request
+
+
 def substeps(step_size_s: float, max_internal_step_s: float) -> tuple[int, float]:
     """Number of RK4 steps and their length so that they tile the step exactly and none exceeds the maximum."""
-    n = max(1, math.ceil(step_size_s / max_internal_step_s * (1.0 - 1e-12)))
+    ratio = step_size_s / max_internal_step_s * (1.0 - 1e-12)
+    if not ratio <= MAX_SUBSTEPS:
+        raise ParameterError("communication step size", step_size_s,
+                             f"<= {MAX_SUBSTEPS:.0e} internal steps of h_max = {max_internal_step_s!r} s, i.e. "
+                             f"<= {MAX_SUBSTEPS * max_internal_step_s:.6g} s")
+    n = max(1, math.ceil(ratio))
     return n, step_size_s / n

@@ -91,12 +91,12 @@ def load_system(path: Path | str | None = None) -> Simulation:
     return Simulation(read_system(Path(path)))
 
 
-def default_ssp_path(build_if_missing: bool = False) -> Path:
-    from .build import DEFAULT_OUT, build_all
-    path = DEFAULT_OUT / "ambex.ssp"
-    if not path.exists() and build_if_missing:
-        build_all(DEFAULT_OUT, quiet=True)
-    return path
+def default_ssp_path(build_if_missing: bool = False, quiet: bool = True) -> Path:
+    """build/fmus/ambex.ssp; with `build_if_missing`, (re)built first if absent or older than the sources."""
+    from .build import DEFAULT_OUT, ensure_built
+    if build_if_missing:
+        ensure_built(DEFAULT_OUT, quiet=quiet)
+    return DEFAULT_OUT / "ambex.ssp"
 
 
 def _typed(fmi_type: str, value, name: str):

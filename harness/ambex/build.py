@@ -68,9 +68,44 @@ def _drop_entries(fmu: Path, prefix: str) -> None:
             dst.writestr(info, data)
 
 
+STAMP = ".ambex-sources"
+
+
+def source_digest() -> str:
+    """A digest of everything that goes into the FMUs: fmu_src's sources, pythonfmu's version."""
+    import hashlib
+
+    import pythonfmu
+
+    h = hashlib.sha256(pythonfmu.__version__.encode())
+    for path in sorted(FMU_SRC.rglob("*")):
+        if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
+            h.update(str(path.relative_to(FMU_SRC)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def is_current(out_dir: Path = DEFAULT_OUT) -> bool:
+    """Whether `out_dir` holds FMUs built by build_all from the present sources."""
+    stamp = Path(out_dir) / STAMP
+    return stamp.is_file() and stamp.read_text().strip() == source_digest()
+
+
+def ensure_built(out_dir: Path = DEFAULT_OUT, quiet: bool = False) -> Path:
+    """Build into `out_dir` unless it already holds FMUs of the present sources; returns out_dir."""
+    out_dir = Path(out_dir)
+    if not is_current(out_dir):
+        if not quiet:
+            why = "the sources changed since the last build" if (out_dir / STAMP).exists() else "not built yet"
+            print(f"building the FMUs and systems into {out_dir} ({why})")
+        build_all(out_dir, quiet=quiet)
+    return out_dir
+
+
 def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = False) -> list[Path]:
     """Build every FMU and the systems `ambex.ssp` and `ambex-split.ssp` into `out_dir`."""
     out_dir = Path(out_dir)
+    (out_dir / STAMP).unlink(missing_ok=True)  # a build that stops half way is not current
     built = []
     for source in FMUS:
         path = build_fmu(source, out_dir)
@@ -83,6 +118,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = Fa
             built.append(path)
             if not quiet:
                 print(f"built {path}")
+        (out_dir / STAMP).write_text(source_digest())
     return built
 
 

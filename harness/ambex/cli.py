@@ -84,6 +84,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_command(args) -> int:
     from .api import load_system
+    from .component import ComponentError
     from .execution import IncompatibleComponent
     from .master import SimulationError
 
@@ -102,7 +103,7 @@ def run_command(args) -> int:
             if not sep:
                 raise ValueError(f"--set {item!r}: expected COMP.VAR=VALUE")
             sim.set(name.strip(), value.strip())
-    except (ValueError, KeyError, IncompatibleComponent, FileNotFoundError) as exc:
+    except (ValueError, KeyError, IncompatibleComponent, ComponentError, OSError) as exc:
         print(f"ambex run: {_text(exc)}", file=sys.stderr)
         return 2
     try:
@@ -114,8 +115,11 @@ def run_command(args) -> int:
         print(f"ambex run: the {len(exc.results.data)} rows computed so far are in {args.out / (args.name + '.csv')}, "
               f"and {args.name}.json says completed: false", file=sys.stderr)
         return 1
-    except (ValueError, KeyError) as exc:
+    except (ValueError, KeyError, ComponentError) as exc:
         print(f"ambex run: {_text(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. --out not writable
+        print(f"ambex run: cannot write the results: {exc}", file=sys.stderr)
         return 2
     if not args.quiet:
         m = res.metadata

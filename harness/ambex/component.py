@@ -102,7 +102,10 @@ class FmuComponent:
         self.fmu_path = Path(fmu_path)
         if not self.fmu_path.is_file():
             raise ComponentError(name, "load", None, None, [f"FMU file {self.fmu_path} does not exist"])
-        self.md = read_model_description(str(self.fmu_path), validate=False)
+        try:
+            self.md = read_model_description(str(self.fmu_path), validate=False)
+        except Exception as exc:  # not a zip, no modelDescription.xml, bad XML
+            raise ComponentError(name, "load", None, None, [f"{self.fmu_path} is not a readable FMU: {exc}"]) from None
         if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
             raise ComponentError(name, "load", None, None,
                                  [f"{self.fmu_path.name} is not an FMI 2.0 co-simulation FMU"])

@@ -38,14 +38,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", type=Path, help="results CSV (time + signal columns) or CWRU .mat file")
     parser.add_argument(
         "--signal", metavar="NAME",
-        help="CSV column or .mat key to analyse (default: CSV: first column ending in 'a_p_y' "
+        help="CSV column or .mat key to analyse (default: CSV: first column ending in 'a_y_p' "
              "or containing 'acc'; .mat: the *_DE_time key)",
     )
     parser.add_argument("--fs", type=float, metavar="HZ",
                         help="sampling rate in Hz (default: CSV: from the time column; .mat: 12000)")
     parser.add_argument("--rpm", type=float,
-                        help="shaft speed in rpm (default: .mat RPM key, or 'shaft_speed_rpm' in a "
-                             "sidecar JSON next to the CSV)")
+                        help="shaft speed in rpm (default: .mat RPM key, or from the sidecar JSON next to "
+                             "the CSV: 'shaft_speed_rpm', or a component's 'shaft_speed' parameter as "
+                             "ambex run writes it)")
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--bearing", metavar="PRESET", choices=sorted(dg.BEARINGS),
                    help="bearing preset (default: 6205-2RS for .mat, 61901 for CSV)")
@@ -91,6 +92,12 @@ def _sidecar_rpm(path: Path) -> tuple[float | None, Path | None]:
         v = params.get("shaft_speed_rpm") if isinstance(params, dict) else None
         if v is None:
             v = _find_key(data, "shaft_speed_rpm")
+        if v is None and isinstance(params, dict):
+            # an ambex results sidecar: the plant's shaft_speed parameter [rpm], per component
+            for comp in params.values():
+                if isinstance(comp, dict) and isinstance(comp.get("shaft_speed"), (int, float)):
+                    v = comp["shaft_speed"]
+                    break
         if isinstance(v, (int, float)):
             return float(v), p
     return None, None
@@ -104,10 +111,10 @@ def _read_csv(path: Path, signal: str | None):
     header = [h.strip() for h in header]
     tcol = next((i for i, h in enumerate(header) if h.lower() in ("time", "t", "time_s")), None)
     if signal is None:
-        cands = [h for h in header if h.endswith("a_p_y")] or [h for h in header if "acc" in h.lower()]
+        cands = [h for h in header if h.endswith("a_y_p")] or [h for h in header if "acc" in h.lower()]
         if not cands:
             raise InputError(
-                f"{path}: no column ending in 'a_p_y' or containing 'acc'; choose one with --signal "
+                f"{path}: no column ending in 'a_y_p' or containing 'acc'; choose one with --signal "
                 f"(available: {', '.join(h for i, h in enumerate(header) if i != tcol)})"
             )
         signal = cands[0]
@@ -318,23 +325,32 @@ def run(args) -> int:
             raise InputError("--harmonics must be >= 1")
         if band not in (None, "auto") and band[1] >= 0.5 * fs:
             raise InputError(f"--band upper edge must be below fs/2 = {0.5 * fs:g} Hz")
-        d = dg.diagnose(x, fs, rpm / 60.0, geo, band=band, squared=args.squared,
-                        n_harmonics=args.harmonics, threshold_db=args.threshold_db)
+        if not (math.isfinite(rpm) and rpm > 0):
+            raise InputError(f"shaft speed {rpm!r} rpm must be > 0")
+        try:
+            d = dg.diagnose(x, fs, rpm / 60.0, geo, band=band, squared=args.squared,
+                            n_harmonics=args.harmonics, threshold_db=args.threshold_db)
+        except ValueError as e:  # e.g. fault families above fs/2 for this speed and sampling rate
+            raise InputError(f"cannot analyse {args.file} at {rpm:g} rpm and {fs:g} Hz: {e}") from None
     except InputError as e:
         print(f"ambex diagnose: error: {e}", file=sys.stderr)
         return 2
     print(_table(d, meta, bearing))
-    if args.json:
-        out = {"input": {**meta, "bearing": bearing,
-                         "geometry": {k: getattr(geo, k) for k in
-                                      ("n_balls", "ball_diameter_m", "pitch_diameter_m", "contact_angle_rad")}},
-               **d.to_dict()}
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=2))
-        print(f"wrote {args.json}")
-    if args.png:
-        _plot(d, meta, args.png)
-        print(f"wrote {args.png}")
+    try:
+        if args.json:
+            out = {"input": {**meta, "bearing": bearing,
+                             "geometry": {k: getattr(geo, k) for k in
+                                          ("n_balls", "ball_diameter_m", "pitch_diameter_m", "contact_angle_rad")}},
+                   **d.to_dict()}
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(out, indent=2))
+            print(f"wrote {args.json}")
+        if args.png:
+            _plot(d, meta, args.png)
+            print(f"wrote {args.png}")
+    except OSError as e:
+        print(f"ambex diagnose: error: cannot write the output: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

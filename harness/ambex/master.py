@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .algorithms import make_algorithm
+from .algorithms import ALGORITHMS, make_algorithm
 from .component import ComponentError
 from .execution import Execution
 from .observers import CsvWriter, Recorder, Results
@@ -25,6 +25,16 @@ class SimulationError(RuntimeError):
         self.cause = cause
 
 
+def _seconds(what: str, value) -> float:
+    if value is None:
+        raise ValueError(f"{what} is needed (the system's DefaultExperiment does not give it)")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{what} = {value!r} must be a number of seconds")
+    if not math.isfinite(value):
+        raise ValueError(f"{what} = {value!r} s must be finite")
+    return float(value)
+
+
 def resolve_record(ex_components: dict, record: list[str] | None) -> dict[str, list[str]]:
     """Map "comp.var" names (None: every output of every component) to component -> variables."""
     out: dict[str, list[str]] = {n: [] for n in ex_components}
@@ -35,6 +45,8 @@ def resolve_record(ex_components: dict, record: list[str] | None) -> dict[str, l
         return out
     for item in record:
         comp_name, _, var = item.partition(".")
+        if not var:
+            raise KeyError(f"cannot record {item!r}: expected Component.variable (or Component.*)")
         if comp_name not in ex_components:
             raise KeyError(f"cannot record {item!r}: no component {comp_name!r} "
                            f"(components: {', '.join(ex_components)})")
@@ -61,22 +73,32 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     steps in the compiled executor (ambex.native) when one can be built; the numbers are the same.
     """
     exp = system.experiment
-    start = exp.start_time if start_time is None else start_time
-    stop = exp.stop_time if stop_time is None else stop_time
-    h = exp.step_size if step_size is None else step_size
-    if stop is None or h is None:
-        raise ValueError("stop time and step size are needed (the system has no DefaultExperiment for them)")
-    if not (math.isfinite(h) and h > 0):
+    start = _seconds("start time", exp.start_time if start_time is None else start_time)
+    stop = _seconds("stop time", exp.stop_time if stop_time is None else stop_time)
+    h = _seconds("step size", exp.step_size if step_size is None else step_size)
+    if not h > 0:
         raise ValueError(f"step size = {h!r} s must be > 0")
     if not stop > start:
         raise ValueError(f"stop time {stop!r} s must be after the start time {start!r} s")
-    if decimation < 1:
-        raise ValueError(f"decimation = {decimation!r} must be >= 1")
-    n_steps = int(round((stop - start) / h))
+    if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
+        raise ValueError(f"decimation = {decimation!r} must be an integer >= 1")
+    steps = (stop - start) / h
+    if not steps < 1e12:
+        raise ValueError(f"{stop - start!r} s in steps of {h!r} s is {steps:.3g} steps: too many")
+    n_steps = int(round(steps))
     if abs(n_steps * h - (stop - start)) > 1e-9 * max(1.0, abs(stop)):
         raise ValueError(f"(stop - start) = {stop - start!r} s is not a whole number of steps of {h!r} s")
+    if n_steps % decimation:
+        raise ValueError(f"decimation = {decimation} does not divide the {n_steps} steps, so the last row would not "
+                         f"be at the stop time; choose a divisor of {n_steps}")
     # A name from ALGORITHMS, or an algorithm object (e.g. coupled.Coupled(substeps=10)) for options.
-    algo = make_algorithm(algorithm) if isinstance(algorithm, str) else algorithm
+    if isinstance(algorithm, str):
+        algo = make_algorithm(algorithm)
+    elif callable(getattr(algorithm, "step", None)):
+        algo = algorithm
+    else:
+        raise ValueError(f"algorithm = {algorithm!r}: give a name ({', '.join(ALGORITHMS)}) or an object with "
+                         "step(ex, t, h)")
 
     ex = Execution(system)
     ex.record = resolve_record(ex.components, record)
@@ -186,8 +208,8 @@ def _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_req
         if bar is not None:
             bar.update(done)
         if status:
-            name, function, variables = meaning
-            t = start + (k + done) * h
+            name, function, variables, t_offset = meaning
+            t = start + (k + done) * h + t_offset
             comp = ex.components[name]
             comp.check(status, function, t, variables)
         k += n

@@ -105,10 +105,10 @@ class _Tracer:
         return getattr(self._ex, name)
 
     def set_inputs(self, name: str, t: float) -> None:
-        self.trace.append(("set", name))
+        self.trace.append(("set", name, t))
 
     def read_outputs(self, name: str, t: float) -> None:
-        self.trace.append(("get", name))
+        self.trace.append(("get", name, t))
 
     def refresh(self, t: float, read: bool = True) -> None:
         Execution.refresh(self, t, read)
@@ -121,7 +121,7 @@ class _Tracer:
         return slots
 
     def set_inputs_held(self, name, routes, start, mean, t) -> None:
-        self.trace.append(("held", name, routes, start, mean))
+        self.trace.append(("held", name, routes, start, mean, t))
 
 
 def _address(func) -> int:
@@ -136,19 +136,20 @@ class NativeLoop:
         algorithm.step(tracer, 0.0, h)
         self.scratch = (ctypes.c_double * max(1, tracer.n_scratch))()
         ops = []
-        self.meaning: list[tuple[str, str, str | None]] = []  # per op: component, FMI function, variables
+        # Per op: component, FMI function, variables, time of the call after the communication point.
+        self.meaning: list[tuple[str, str, str | None, float]] = []
         for entry in tracer.trace:
             kind = entry[0]
             if kind == "take":
                 for r, slot in zip(entry[1], entry[2]):
                     ops.append(Op(OP_COPY, 0, None, None, None, None, _slot(r.src_vals, r.src_index),
                                   _slot(self.scratch, slot), None, 0.0, 0.0))
-                    self.meaning.append(("", "hold", None))
+                    self.meaning.append(("", "hold", None, 0.0))
                 continue
             name = entry[1]
             comp = ex.components[name]
             if kind == "held":
-                _, _, routes, slots, mean = entry
+                _, _, routes, slots, mean, t_call = entry
                 for r, slot in zip(routes, slots):
                     src, dst = _slot(r.src_vals, r.src_index), _slot(r.dst_vals, r.dst_index)
                     if mean:
@@ -156,22 +157,22 @@ class NativeLoop:
                                       0.0, 0.0))
                     else:
                         ops.append(Op(OP_COPY, 0, None, None, None, None, src, dst, None, 0.0, 0.0))
-                    self.meaning.append((name, "hold", None))
+                    self.meaning.append((name, "hold", None, t_call))
                 buf = ex.inputs[name]
                 ops.append(Op(OP_SET_REAL, buf.n, _address(comp._set_real), comp._c, ctypes.addressof(buf.vrs),
                               ctypes.addressof(buf.vals), None, None, None, 0.0, 0.0))
-                self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names)))
+                self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names), t_call))
             elif kind == "step":
                 ops.append(Op(OP_DO_STEP, 0, _address(comp._do_step), comp._c, None, None, None, None, None,
                               entry[2], entry[3]))
-                self.meaning.append((name, "fmi2DoStep", None))
+                self.meaning.append((name, "fmi2DoStep", None, entry[2]))
             elif kind == "get":
                 buf = ex.outputs[name]
                 if buf is None:
                     continue
                 ops.append(Op(OP_GET_REAL, buf.n, _address(comp._get_real), comp._c, ctypes.addressof(buf.vrs),
                               ctypes.addressof(buf.vals), None, None, None, 0.0, 0.0))
-                self.meaning.append((name, "fmi2GetReal", None))
+                self.meaning.append((name, "fmi2GetReal", None, entry[2]))
             elif kind == "set":
                 routes = ex.routes[name]
                 if not routes:
@@ -179,11 +180,11 @@ class NativeLoop:
                 for r in routes:
                     ops.append(Op(OP_COPY, 0, None, None, None, None, _slot(r.src_vals, r.src_index),
                                   _slot(r.dst_vals, r.dst_index), None, 0.0, 0.0))
-                    self.meaning.append((name, "route", None))
+                    self.meaning.append((name, "route", None, entry[2]))
                 buf = ex.inputs[name]
                 ops.append(Op(OP_SET_REAL, buf.n, _address(comp._set_real), comp._c, ctypes.addressof(buf.vrs),
                               ctypes.addressof(buf.vals), None, None, None, 0.0, 0.0))
-                self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names)))
+                self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names), entry[2]))
         self.ops = (Op * len(ops))(*ops)
         self.n_ops = len(ops)
         self.record = (ctypes.c_void_p * max(1, len(record_slots)))(*[_slot(v, i) for v, i in record_slots])

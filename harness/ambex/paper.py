@@ -327,15 +327,16 @@ def _fig_zoom(path: Path, spectra: dict, cases: dict, fr: float, bpfi: float) ->
 
 # ------------------------------------------------------------------------------------------ driver
 def _system_path(system_path, quiet: bool) -> Path:
-    from .build import DEFAULT_OUT, build_all
+    from .build import DEFAULT_OUT, ensure_built
 
-    path = Path(system_path) if system_path is not None else DEFAULT_OUT / "ambex.ssp"
+    if system_path is None:
+        # The shipped system, rebuilt if build/fmus is missing or older than the sources.
+        return ensure_built(DEFAULT_OUT, quiet=quiet) / "ambex.ssp"
+    path = Path(system_path)
     if not path.exists():
         if path.name != "ambex.ssp":
             raise FileNotFoundError(f"system not found: {path}")
-        if not quiet:
-            print(f"{path} does not exist: building the FMUs and the default system into {path.parent}")
-        build_all(path.parent, quiet=quiet)
+        ensure_built(path.parent, quiet=quiet)
     return path
 
 
