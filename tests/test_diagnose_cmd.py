@@ -142,3 +142,17 @@ def test_bad_options(tmp_path, capsys, extra):
 def test_missing_file(tmp_path, capsys):
     assert diagnose_cmd.run(parse([tmp_path / "nothing.csv"])) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_ambex_results_need_no_options(tmp_path, capsys):
+    """A results CSV as `ambex run` writes it: the signal (…a_y_p) and the speed (the plant's shaft_speed
+    parameter in results.json) are found without --signal and --rpm."""
+    csv = write_csv(tmp_path / "results.csv", sidecar=False)
+    (tmp_path / "results.json").write_text(json.dumps(
+        {"parameters": {"BearingPedestal": {"shaft_speed": 60 * FR, "dent_length": 2e-4}, "BiasCurrent": {}}}))
+    js = tmp_path / "d.json"
+    assert diagnose_cmd.run(parse([csv, "--json", js])) == 0
+    d = json.loads(js.read_text())
+    assert d["input"]["signal"] == "BearingPedestal.a_y_p"
+    assert d["input"]["rpm"] == 60 * FR
+    assert d["classification"] == "inner race"
