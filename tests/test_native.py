@@ -81,3 +81,22 @@ def test_refused_input_is_reported_at_the_time_of_the_call(system, use_native):
     assert str(info.value).startswith("AmbActuator: fmi2SetReal returned fmi2Error at t = 5e-05 s "
                                       "(variable i1, i2, dx, dy): AmbActuator: gap1 = ")
     assert info.value.results.metadata["stopped_at"] == pytest.approx(5e-5)
+
+
+def test_pythonfmu_state_is_released_before_exit(system):
+    """pythonfmu 0.7.0 frees its interpreter state twice at process exit (valgrind: invalid read in
+    finalizePythonInterpreter of a block freed by its static destructor), which corrupted the heap of
+    about one process in ten. The shim and ambex.component clear that state from an earlier exit
+    handler; calling the release with the libraries loaded and instances alive is harmless."""
+    from ambex.component import release_pythonfmu_libraries
+    from ambex.execution import Execution
+    ex = Execution(system)
+    ex.initialize(0.0, 0.01)
+    try:
+        assert release_pythonfmu_libraries() >= 3  # the three FMUs' pythonfmu libraries
+        ex.components["BearingPedestal"].do_step(0.0, 5e-5)  # live instances keep their own reference
+    finally:
+        ex.terminate()
+    assert release_pythonfmu_libraries() >= 3  # idempotent
+    res = run_system(system, stop_time=0.001, record=RECORD)  # and the FMUs still instantiate afterwards
+    assert res.completed

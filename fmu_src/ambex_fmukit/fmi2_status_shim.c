@@ -399,6 +399,23 @@ static int ensure_python(void) {
 }
 
 /* Must be called with load_lock held. */
+/* pythonfmu 0.7.0 keeps its interpreter state in a namespace-scope std::shared_ptr and also clears it
+ * from a library destructor (finalizePythonInterpreter). At process exit the C++ static destructor runs
+ * first (an exit handler), the library destructor afterwards (in _dl_fini), on the destroyed shared_ptr:
+ * a double free that corrupts the heap of every host, seen as "corrupted double-linked list" at exit.
+ * Calling finalizePythonInterpreter ourselves from an exit handler registered after pythonfmu's static
+ * constructor ran (so it runs before that destructor; exit handlers run in reverse) leaves the
+ * shared_ptr empty, and both later clean-ups become no-ops. When the shim itself is unloaded, glibc runs
+ * the handler then, which is as harmless: live instances hold their own reference to that state, and
+ * the next fmi2Instantiate creates it again. */
+static void (*inner_release)(void) = NULL;
+static int release_registered = 0;
+
+static void release_pythonfmu_state(void) {
+    if (inner_release != NULL)
+        inner_release();
+}
+
 static int load_inner_locked(void) {
     Dl_info info;
     char *path = NULL;
@@ -466,6 +483,14 @@ static int load_inner_locked(void) {
     inner = table;
     inner_handle = handle;
     inner_loaded = 1;
+
+    /* See release_pythonfmu_state below. */
+    dlerror();
+    inner_release = (void (*)(void))dlsym(handle, "finalizePythonInterpreter");
+    if (inner_release != NULL && !release_registered) {
+        atexit(release_pythonfmu_state);
+        release_registered = 1;
+    }
     return 1;
 }
 

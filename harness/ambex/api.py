@@ -9,6 +9,7 @@
 """
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 from .component import FmuComponent
@@ -23,7 +24,8 @@ class Simulation:
 
     def __init__(self, system: SystemStructure):
         system.validate_names()
-        self.system = system
+        # A copy: set() and replace() change this simulation only, not the structure it was made from.
+        self.system = copy.deepcopy(system)
 
     @property
     def components(self) -> list[str]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import atexit
 import ctypes
 import hashlib
+import os
 import tempfile
 import threading
 import weakref
@@ -87,11 +88,37 @@ def _free_live_instances() -> None:
     # down under its feet (heap corruption at exit); free them while Python still runs.
     for comp in list(_LIVE):
         comp.terminate_and_free()
+    release_pythonfmu_libraries()
     if _UNPACK_ROOT is not None:
         try:
             _UNPACK_ROOT.cleanup()
         except OSError:
             pass
+
+
+def release_pythonfmu_libraries() -> int:
+    """Clear the interpreter state of every pythonfmu library loaded in this process; returns how many.
+
+    pythonfmu 0.7.0 frees that state twice at process exit (a C++ static destructor, then its library
+    destructor on the destroyed object), which corrupts the heap. Clearing it before exit makes both
+    no-ops. ambex's status shim does this itself; this covers FMUs that pythonfmu built without it.
+    """
+    try:
+        maps = Path("/proc/self/maps").read_text()
+    except OSError:
+        return 0
+    paths = {line.split(None, 5)[5] for line in maps.splitlines()
+             if len(line.split(None, 5)) == 6 and "/binaries/linux64/" in line and line.rstrip().endswith(".so")}
+    released = 0
+    for path in sorted(paths):
+        try:
+            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+            release = lib.finalizePythonInterpreter
+        except (OSError, AttributeError):
+            continue
+        release()
+        released += 1
+    return released
 
 
 class FmuComponent:
