@@ -619,7 +619,14 @@ def read_system(path: Path | str, extract_to: Path | str | None = None, *,
 def _read_experiment(de: etree._Element | None) -> DefaultExperiment:
     if de is None:
         return DefaultExperiment()
-    start = float(de.get("startTime", "0.0"))
+
+    def number(text: str, what: str) -> float:
+        try:
+            return float(text)
+        except ValueError:
+            raise ValueError(f"SSD DefaultExperiment: {what} = {text!r} is not a number") from None
+
+    start = number(de.get("startTime", "0.0"), "startTime")
     stop = de.get("stopTime")
     step: float | None = None
     osp_step: float | None = None
@@ -629,15 +636,15 @@ def _read_experiment(de: etree._Element | None) -> DefaultExperiment:
         typ = ann.get("type")
         if typ == AMBEX_ANNOTATION:
             if ann.get("stepSize") is not None:       # lenient: attribute on the annotation
-                step = float(ann.get("stepSize"))
+                step = number(ann.get("stepSize"), "stepSize")
             for child in ann:
                 if isinstance(child.tag, str) and child.get("stepSize") is not None:
-                    step = float(child.get("stepSize"))
+                    step = number(child.get("stepSize"), "stepSize")
         elif typ == OSP_ANNOTATION:
             fs = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", NSMAP)
             if fs is not None and fs.get("baseStepSize") is not None:
-                osp_step = float(fs.get("baseStepSize"))
-    return DefaultExperiment(start, float(stop) if stop is not None else None,
+                osp_step = number(fs.get("baseStepSize"), "baseStepSize")
+    return DefaultExperiment(start, number(stop, "stopTime") if stop is not None else None,
                              step if step is not None else osp_step)
 
 
