@@ -37,16 +37,6 @@ class AmbActuator(Fmi2Slave):
     def on_inputs_set(self):
         self._evaluate()
 
-    def on_set(self, names):
-        if not self.initialized and not all(n in INPUTS for n in names):
-            self._amb = None  # a parameter changed during initialization: rebuilt when it ends
-            try:
-                self.initialize()
-            except Exception:
-                return
-        if self._amb is not None:
-            self._evaluate()
-
     def on_state_restored(self):
         if self.initialized:
             self.initialize()

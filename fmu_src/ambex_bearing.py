@@ -54,7 +54,6 @@ class Bearing(Fmi2Slave):
         self.ys = np.zeros(sp.N_SHAFT)
         self.out = np.zeros(sp.SO_SIZE)  # F_bx, F_by and the pedestal position they were computed with
         self._motion = np.zeros(4)
-        self._substep_for = None
         O = self.output
         O("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N", depends_on=("x_p", "y_p"),
           getter=lambda: self.out[sp.SO_FBX])
@@ -88,24 +87,15 @@ class Bearing(Fmi2Slave):
         self.out[:] = (fbx, fby, self.x_p, self.y_p)
 
     def on_set(self, names):
-        if not self.initialized:
-            try:
-                self.initialize()  # outputs read during initialization follow the start values set so far
-            except Exception:
-                pass  # reported when initialization ends
-        elif "x_p" in names or "y_p" in names:
+        if self.initialized and ("x_p" in names or "y_p" in names):
             self._contact()
 
     def on_state_restored(self):
-        self._substep_for = None  # h_max may have been restored to another value
         if self.initialized:
             self._pack()
 
     def step(self, t, step_size):
-        if step_size != self._substep_for:
-            self._substeps = dyn.substeps(step_size, self.h_max)
-            self._substep_for = step_size
-        n, h = self._substeps
+        n, h = dyn.substeps(step_size, self.h_max)
         m = self._motion
         m[0], m[1], m[2], m[3] = self.x_p, self.y_p, self.v_x_p, self.v_y_p
         status = sp.advance_shaft(self.ys, t, n, h, self._p, self._defects, self._balls, m,

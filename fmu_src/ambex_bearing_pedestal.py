@@ -33,7 +33,6 @@ class BearingPedestal(Fmi2Slave):
 
         self.y = np.zeros(dyn.N_STATES)
         self.out = np.zeros(dyn.O_SIZE)
-        self._substep_for = None  # the communication step the cached split below is for
         O = self.output
         for k, (name, what, unit) in enumerate((
                 ("x_s", "Horizontal shaft displacement", "m"), ("y_s", "Vertical shaft displacement", "m"),
@@ -61,21 +60,12 @@ class BearingPedestal(Fmi2Slave):
         self.y = np.array([self.x_s0, self.y_s0, self.x_p0, self.y_p0, 0.0, 0.0, 0.0, 0.0])
         self._advance(self.time, 0, 0.0)
 
-    def on_set(self, names):
-        if not self.initialized:
-            # Outputs read during initialization follow the start values set so far.
-            try:
-                self.initialize()
-            except Exception:
-                pass  # reported when initialization ends
-
     def _pack(self):
         plant = self._plant()
         self._p, self._defects = dyn.pack_plant(plant)
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
 
     def on_state_restored(self):
-        self._substep_for = None  # h_max may have been restored to another value
         if self.initialized:
             self._pack()
 
@@ -84,10 +74,7 @@ class BearingPedestal(Fmi2Slave):
                            self.F_MX, self.F_MY, self.out)
 
     def step(self, t, step_size):
-        if step_size != self._substep_for:
-            self._substeps = dyn.substeps(step_size, self.h_max)
-            self._substep_for = step_size
-        n, h = self._substeps
+        n, h = dyn.substeps(step_size, self.h_max)
         if self._advance(t, n, h) != 0:  # the kernel leaves y as it was
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"reduce h_max (now {self.h_max!r} s) or check the parameters")

@@ -37,7 +37,6 @@ class Pedestal(Fmi2Slave):
 
         self.yp = np.zeros(sp.N_PEDESTAL)
         self.acc = np.zeros(2)
-        self._substep_for = None
         O = self.output
         for k, (name, what, unit) in enumerate((
                 ("x_p", "Horizontal pedestal displacement", "m"), ("y_p", "Vertical pedestal displacement", "m"),
@@ -62,24 +61,15 @@ class Pedestal(Fmi2Slave):
         self.acc[0], self.acc[1] = sp.pedestal_acceleration(self.yp, self._q, self.F_bx, self.F_by)
 
     def on_set(self, names):
-        if not self.initialized:
-            try:
-                self.initialize()
-            except Exception:
-                pass  # reported when initialization ends
-        else:
+        if self.initialized:
             self._accelerate()
 
     def on_state_restored(self):
-        self._substep_for = None  # h_max may have been restored to another value
         if self.initialized:
             self._pack()
 
     def step(self, t, step_size):
-        if step_size != self._substep_for:
-            self._substeps = dyn.substeps(step_size, self.h_max)
-            self._substep_for = step_size
-        n, h = self._substeps
+        n, h = dyn.substeps(step_size, self.h_max)
         if sp.advance_pedestal(self.yp, n, h, self._q, self.F_bx, self.F_by) != 0:
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"check the inputs (F_bx = {self.F_bx!r} N, F_by = {self.F_by!r} N)")

@@ -54,6 +54,7 @@ class AmbexSlave(_PythonFmuSlave):
         self._real_getters: dict[int, Any] = {}
         self._plain_inputs: dict[int, str] = {}  # Real inputs whose only check is "finite"
         self._computed: set[str] = set()  # variables read through a getter, not an attribute
+        self._previewing = False
         self._input_hook = self._find_input_hook()
         self.time = 0.0
         self.initialized = False
@@ -123,8 +124,23 @@ class AmbexSlave(_PythonFmuSlave):
     # ------------------------------------------------------------------ errors
     def fail(self, message: str) -> None:
         """Log `message` as an error of this instance and raise; the importer sees fmi2Error."""
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        if not self._previewing:
+            self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
         raise ModelError(message)
+
+    def _preview(self) -> None:
+        """Bring the outputs in line with the start values set so far, during initialization mode.
+
+        Importers (libcosim among them) read outputs there to spread initial values. A value that does not
+        fit (yet: a user may set R before r) is not an error now; it is reported when initialization ends.
+        """
+        self._previewing = True
+        try:
+            self.initialize()
+        except Exception:
+            pass
+        finally:
+            self._previewing = False
 
     def _guarded(self, what: str, func, *args, fallback=None):
         """Run an FMI entry point so that no exception reaches pythonfmu.
@@ -150,12 +166,7 @@ class AmbexSlave(_PythonFmuSlave):
         self.time = float(start_time)
 
     def enter_initialization_mode(self):
-        # Importers (libcosim among them) read outputs in initialization mode to spread initial values, so
-        # they must already follow from the start values; a bad value is reported when initialization ends.
-        try:
-            self.initialize()
-        except Exception:
-            pass
+        self._preview()
 
     def exit_initialization_mode(self):
         def finish():
@@ -214,14 +225,17 @@ class AmbexSlave(_PythonFmuSlave):
         previous = {name: getattr(self, name) for name in names}
         for name, value in zip(names, values):
             setattr(self, name, value)
+        react = self._input_hook if (self.initialized and self._input_hook is not None) else self.on_set
         try:
-            self.on_set(names)
+            react(names)
         except Exception:
             # A refused value is not kept: the FMU stays as it was before the call.
             for name, value in previous.items():
                 setattr(self, name, value)
-            self.on_set(names)
+            react(names)
             raise
+        if not self.initialized:
+            self._preview()
 
     def _check_settable(self, spec: VarSpec) -> None:
         if spec.causality not in ("parameter", "input"):
@@ -247,7 +261,8 @@ class AmbexSlave(_PythonFmuSlave):
                 self.fail(str(exc))
 
     def on_set(self, names: list[str]) -> None:
-        """Called after values were set (override to recompute direct-feedthrough outputs)."""
+        """Called after values were set (override to recompute direct-feedthrough outputs once initialized;
+        during initialization mode the base class calls `initialize` itself, see `_preview`)."""
 
     def set_real(self, vrs, values):
         # Hot path of every communication step: unchecked Real inputs after initialization, all finite

@@ -6,6 +6,7 @@ advances a whole communication step without crossing back into Python.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -210,6 +211,7 @@ def static_pedestal_deflection(params: PlantParameters, external_fy_n: float = 0
 MAX_SUBSTEPS = 10_000_000  # per communication step: 0.5 min of RK4 here; more is a mistake, not a request
 
 
+@functools.lru_cache(maxsize=64)  # called every communication step with the same few arguments
 def substeps(step_size_s: float, max_internal_step_s: float) -> tuple[int, float]:
     """Number of RK4 steps and their length so that they tile the step exactly and none exceeds the maximum."""
     ratio = step_size_s / max_internal_step_s * (1.0 - 1e-12)
