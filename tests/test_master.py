@@ -219,3 +219,23 @@ def test_shipped_build_is_rebuilt_when_the_sources_change(tmp_path, monkeypatch)
     assert (out / build.STAMP).stat().st_mtime_ns == stamp
     monkeypatch.setattr(build, "source_digest", lambda: "sources edited")
     assert not build.is_current(out)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--stop-time", "inf"], "stop time = inf s must be finite"),
+    (["--stop-time", "1e300", "--step", "1e-300"], "too many"),
+    (["--stop-time", "0.01", "--decimation", "3"], "decimation = 3 does not divide the 200 steps"),
+    (["--stop-time", "0.01", "--step=-5e-5"], "step size = -5e-05 s must be > 0"),
+    (["--replace", "BiasCurrent=/nonexistent/ctrl.fmu"], "FMU file /nonexistent/ctrl.fmu does not exist"),
+    (["--replace", "BiasCurrent=/etc/hostname"], "/etc/hostname is not a readable FMU"),
+    (["--record", "BearingPedestal"], "expected Component.variable"),
+    (["--record", "Nope.x"], "no component 'Nope'"),
+    (["--set", "BiasCurrent.i_bias=abc"], "'abc' is not a valid Real"),
+    (["--set", "BearingPedestal.n_balls=2.5"], "'2.5' is not a valid Integer"),
+])
+def test_cli_user_errors_exit_2_with_a_message(ssp, capsys, args, message):
+    """Review finding: user errors gave Python tracebacks; they are one-line messages with exit status 2."""
+    from ambex.cli import main
+    assert main(["run", str(ssp), "--quiet", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
