@@ -135,6 +135,24 @@ def _external_force(y, amb, fmx_held, fmy_held):
 
 
 @jit
+def rk4_stage(y, k, ch, out):
+    """out = y + ch k: the argument of the next RK4 stage (ch = h/2 or h)."""
+    for j in range(y.shape[0]):
+        out[j] = y[j] + ch * k[j]
+
+
+@jit
+def rk4_combine(y, k1, k2, k3, k4, h) -> bool:
+    """y += h/6 (k1 + 2 k2 + 2 k3 + k4) in place; False if the result is not finite."""
+    finite = True
+    for j in range(y.shape[0]):
+        y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if not math.isfinite(y[j]):
+            finite = False
+    return finite
+
+
+@jit
 def advance(y, t0, n_steps, h, p, defects, balls, amb, fmx, fmy, out):
     """Advance the state `y` in place by `n_steps` classical RK4 steps of `h` from `t0`.
 
@@ -159,24 +177,16 @@ def advance(y, t0, n_steps, h, p, defects, balls, amb, fmx, fmy, out):
             y[:] = y0
             return 2
         derivatives_into(t, y, p, defects, balls, extra, fx, fy, k1)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
+        rk4_stage(y, k1, 0.5 * h, tmp)
         fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
         derivatives_into(t + 0.5 * h, tmp, p, defects, balls, extra, fx, fy, k2)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
+        rk4_stage(y, k2, 0.5 * h, tmp)
         fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
         derivatives_into(t + 0.5 * h, tmp, p, defects, balls, extra, fx, fy, k3)
-        for j in range(n):
-            tmp[j] = y[j] + h * k3[j]
+        rk4_stage(y, k3, h, tmp)
         fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
         derivatives_into(t + h, tmp, p, defects, balls, extra, fx, fy, k4)
-        finite = True
-        for j in range(n):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not math.isfinite(y[j]):
-                finite = False
-        if not finite:
+        if not rk4_combine(y, k1, k2, k3, k4, h):
             y[:] = y0  # leave the caller's state as it was
             return 1
     t_end = t0 + n_steps * h

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ._jit import jit
-from .dynamics import P_CS, P_FU, P_G, P_MS, P_OMEGA_S, contact_forces
+from .dynamics import P_CS, P_FU, P_G, P_MS, P_OMEGA_S, contact_forces, rk4_combine, rk4_stage
 
 N_SHAFT = 4
 N_PEDESTAL = 4
@@ -76,21 +76,13 @@ def advance_shaft(y, t0, n_steps, h, p, defects, balls, motion, linear, fmx, fmy
     for step in range(n_steps):
         t = t0 + step * h
         shaft_derivatives_into(t, y, t0, motion, linear, p, defects, balls, extra, fmx, fmy, k1)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
+        rk4_stage(y, k1, 0.5 * h, tmp)
         shaft_derivatives_into(t + 0.5 * h, tmp, t0, motion, linear, p, defects, balls, extra, fmx, fmy, k2)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
+        rk4_stage(y, k2, 0.5 * h, tmp)
         shaft_derivatives_into(t + 0.5 * h, tmp, t0, motion, linear, p, defects, balls, extra, fmx, fmy, k3)
-        for j in range(n):
-            tmp[j] = y[j] + h * k3[j]
+        rk4_stage(y, k3, h, tmp)
         shaft_derivatives_into(t + h, tmp, t0, motion, linear, p, defects, balls, extra, fmx, fmy, k4)
-        finite = True
-        for j in range(n):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not math.isfinite(y[j]):
-                finite = False
-        if not finite:
+        if not rk4_combine(y, k1, k2, k3, k4, h):
             y[:] = y0
             return 1
     t_end = t0 + n_steps * h
@@ -143,21 +135,13 @@ def advance_pedestal(y, n_steps, h, q, fbx, fby):
     y0 = y.copy()
     for step in range(n_steps):
         pedestal_derivatives_into(y, q, fbx, fby, k1)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
+        rk4_stage(y, k1, 0.5 * h, tmp)
         pedestal_derivatives_into(tmp, q, fbx, fby, k2)
-        for j in range(n):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
+        rk4_stage(y, k2, 0.5 * h, tmp)
         pedestal_derivatives_into(tmp, q, fbx, fby, k3)
-        for j in range(n):
-            tmp[j] = y[j] + h * k3[j]
+        rk4_stage(y, k3, h, tmp)
         pedestal_derivatives_into(tmp, q, fbx, fby, k4)
-        finite = True
-        for j in range(n):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not math.isfinite(y[j]):
-                finite = False
-        if not finite:
+        if not rk4_combine(y, k1, k2, k3, k4, h):
             y[:] = y0
             return 1
     return 0
