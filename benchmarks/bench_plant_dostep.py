@@ -31,7 +31,7 @@ TARGET_US = 20.0
 def find_or_build(explicit: Path | None, tmp: Path) -> Path:
     if explicit is not None:
         return explicit
-    from ambex.build import FMUS, build_fmu
+    from ambex.bearing.build import FMUS, build_fmu
 
     source = next(s for s in FMUS if s.model_identifier == "BearingPedestal")
     return build_fmu(source, tmp)

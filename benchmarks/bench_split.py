@@ -17,12 +17,12 @@ import numpy as np
 
 
 def main(argv=None) -> int:
-    from ambex.build import FMUS, build_fmu
-    from ambex.coupled import Coupled
+    from ambex.bearing.build import FMUS, build_fmu
+    from ambex.engine.coupled import Coupled
     from ambex.diagnosis import envelope_spectrum
-    from ambex.master import run_system
-    from ambex.reference import rms
-    from ambex.systems import default_system, split_system
+    from ambex.engine.run import run_system
+    from ambex.bearing.reference import rms
+    from ambex.bearing.systems import default_system, split_system
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fmus", type=Path, help="folder with the built FMUs (default: build them now)")

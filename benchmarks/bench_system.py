@@ -38,9 +38,9 @@ def per_call_us(func, n: int = 4000) -> float:
 
 
 def breakdown(ssp: Path) -> list[tuple[str, float]]:
-    from ambex.api import load_system
-    from ambex.execution import Execution
-    from ambex.master import resolve_record
+    from ambex.engine.simulation import load_system
+    from ambex.engine.execution import Execution
+    from ambex.engine.run import resolve_record
 
     ex = Execution(load_system(ssp).system)
     ex.record = resolve_record(ex.components, ["BearingPedestal.a_y_p"])
@@ -69,9 +69,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--stop-time", type=float, default=1.2)
     args = ap.parse_args(argv)
-    from ambex.api import load_system
-    from ambex.build import build_all
-    from ambex.reference import simulate_reference
+    from ambex.engine.simulation import load_system
+    from ambex.bearing.build import build_all
+    from ambex.bearing.reference import simulate_reference
 
     stop, h = args.stop_time, 5e-5
     with tempfile.TemporaryDirectory() as tmp:
@@ -88,7 +88,7 @@ def main(argv=None) -> int:
         results["monolithic reference (no FMI)"] = timed(lambda: simulate_reference(sim.system, stop_time=stop),
                                                          args.repeats)
         try:
-            from ambex.cosim_interop import run_libcosim
+            from ambex.hosts.libcosim import run_libcosim
             results["libcosimpy (libcosim), 1 variable"] = timed(
                 lambda: run_libcosim(ssp, stop, h, [("BearingPedestal", "a_y_p")]), args.repeats)
         except ImportError as exc:

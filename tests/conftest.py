@@ -2,8 +2,8 @@
 
 Kept generic so that any test (foundation, master, SSP) can reuse it:
 
-- ``fmu_dir``   session-scoped folder holding every FMU of ``ambex.build.FMUS`` (BearingPedestal, AmbActuator,
-                BiasCurrent, Bearing, Pedestal), built with ``ambex.build.build_fmu`` (the FMUs only, not the SSP);
+- ``fmu_dir``   session-scoped folder holding every FMU of ``ambex.bearing.build.FMUS`` (BearingPedestal, AmbActuator,
+                BiasCurrent, Bearing, Pedestal), built with ``ambex.bearing.build.build_fmu`` (the FMUs only, not the SSP);
 - ``fmu_paths`` the same as ``{model identifier: path}``;
 - ``open_fmu``  a factory ``open_fmu(path, start_values=None, initialize=True, instance_name=None)`` returning
                 an :class:`FmuInstance` (a fresh extraction, instantiated through ``fmpy.fmi2.FMU2Slave``
@@ -40,7 +40,7 @@ FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """A folder with the ambex FMUs, built once per test session with ``build_fmu``."""
-    from ambex.build import FMUS, build_fmu
+    from ambex.bearing.build import FMUS, build_fmu
 
     out = tmp_path_factory.mktemp("ambex_fmus")
     for source in FMUS:
@@ -51,7 +51,7 @@ def fmu_dir(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def fmu_paths(fmu_dir) -> dict[str, Path]:
-    from ambex.build import FMUS
+    from ambex.bearing.build import FMUS
 
     return {s.model_identifier: fmu_dir / f"{s.model_identifier}.fmu" for s in FMUS}
 
@@ -120,7 +120,7 @@ class FmuInstance:
 
     def __init__(self, path: Path, unzip_dir: Path | None = None, instance_name: str = "instance",
                  logging_on: bool = False):
-        from ambex.component import unpacked
+        from ambex.engine.fmi import unpacked
 
         self.path = Path(path)
         self.md = read_model_description(str(path))

@@ -17,7 +17,7 @@ def build_test_fmu(script: str, class_name: str, out_dir: Path) -> Path:
     The module gets a name unique in this process: pythonfmu FMUs share one interpreter and sys.modules.
     """
     from pythonfmu import FmuBuilder
-    from ambex_fmukit.shim_build import install_shim_into_fmu
+    from ambex.fmubuild.shim import install_shim_into_fmu
 
     src = Path(out_dir) / f"src_{class_name}_{next(_COUNTER)}"
     src.mkdir(parents=True)

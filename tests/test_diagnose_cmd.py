@@ -1,4 +1,4 @@
-"""Tests for the `ambex diagnose` subcommand (ambex.diagnose_cmd)."""
+"""Tests for the `ambex diagnose` subcommand (ambex.bearing.diagnose_cmd)."""
 from __future__ import annotations
 
 import argparse
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ambex import diagnose_cmd
+from ambex.bearing import diagnose_cmd
 from ambex.diagnosis import BEARINGS, fault_frequencies
 
 

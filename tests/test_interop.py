@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from ambex import load_system
-from ambex.reference import rms
-from ambex.systems import write_default_ssp
+from ambex.bearing.reference import rms
+from ambex.bearing.systems import write_default_ssp
 
 libcosimpy = pytest.importorskip("libcosimpy", reason="libcosimpy (pip install libcosimpy) is needed for interop")
 
@@ -15,7 +15,7 @@ RECORD = [("BearingPedestal", "a_y_p"), ("BearingPedestal", "y_p"), ("AmbActuato
 
 @pytest.fixture(scope="module")
 def runs(fmu_dir):
-    from ambex.cosim_interop import run_libcosim
+    from ambex.hosts.libcosim import run_libcosim
 
     ssp = write_default_ssp(fmu_dir)
     lc = run_libcosim(ssp, 1.2, 5e-5, RECORD)

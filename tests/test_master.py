@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from ambex import IncompatibleComponent, SimulationError, load_system
-from ambex.reference import rms, simulate_reference
-from ambex.systems import write_default_ssp
+from ambex.bearing.reference import rms, simulate_reference
+from ambex.bearing.systems import write_default_ssp
 from ambex_model.amb import magnet_force, air_gaps
 from ambex_model.parameters import AMB_DEFAULTS, PLANT_DEFAULTS
 
@@ -161,7 +161,7 @@ def test_results_files_describe_the_run(ssp, tmp_path):
 
 
 def test_gauss_seidel_order_comes_from_model_structure(ssp):
-    from ambex.execution import Execution
+    from ambex.engine.execution import Execution
     ex = Execution(load_system(ssp).system)
     try:
         # AmbActuator has direct feedthrough (declared in its ModelStructure), so it is evaluated after its sources.
@@ -209,7 +209,7 @@ def test_ctrl_c_keeps_results_marked_incomplete(ssp, tmp_path):
 
 def test_shipped_build_is_rebuilt_when_the_sources_change(tmp_path, monkeypatch):
     """`ambex run default` / `ambex paper` never use FMUs older than fmu_src (a stale shim lost messages)."""
-    from ambex import build
+    from ambex.bearing import build
     out = tmp_path / "fmus"
     assert not build.is_current(out)
     build.ensure_built(out, quiet=True)

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from ambex import SimulationError, load_system
-from ambex import native
-from ambex.master import run_system
-from ambex.systems import write_default_ssp
+from ambex.engine import native
+from ambex.engine.run import run_system
+from ambex.bearing.systems import write_default_ssp
 
 from fmu_factory import CONSTANT_CURRENT, build_test_fmu
 
@@ -32,7 +32,7 @@ def test_native_and_python_loops_agree_bit_for_bit(system, algorithm):
 
 def test_coupled_split_system_agrees_bit_for_bit(fmu_dir):
     """The multirate algorithm's inner steps and trapezoidal holds, traced and repeated in C."""
-    from ambex.systems import write_split_ssp
+    from ambex.bearing.systems import write_split_ssp
     split = load_system(write_split_ssp(fmu_dir)).system
     rec = ["Pedestal.a_y_p", "Bearing.F_by", "AmbActuator.F_MY"]
     fast = run_system(split, stop_time=0.02, algorithm="coupled", record=rec)
@@ -42,7 +42,7 @@ def test_coupled_split_system_agrees_bit_for_bit(fmu_dir):
 
 
 def test_untraceable_algorithm_stays_in_python(system):
-    from ambex.algorithms import Jacobi
+    from ambex.engine.algorithms import Jacobi
 
     class Stepwise(Jacobi):
         traceable = False  # e.g. an algorithm whose calls depend on the values it sees
@@ -54,7 +54,7 @@ def test_untraceable_algorithm_stays_in_python(system):
 
 @pytest.mark.parametrize("use_native", [True, False])
 def test_error_mid_run_is_the_same_in_both_loops(system, tmp_path, use_native):
-    from ambex.api import Simulation
+    from ambex.engine.simulation import Simulation
     sim = Simulation(system)
     sim.replace("BiasCurrent", build_test_fmu(CONSTANT_CURRENT.format(name="Failing", current=1.0, unit="A"),
                                               "Failing", tmp_path))
@@ -73,7 +73,7 @@ def test_error_mid_run_is_the_same_in_both_loops(system, tmp_path, use_native):
 @pytest.mark.parametrize("use_native", [True, False])
 def test_refused_input_is_reported_at_the_time_of_the_call(system, use_native):
     """A 12 um nominal gap closes after the first step: the AMB refuses its inputs of t = H, in both loops."""
-    from ambex.api import Simulation
+    from ambex.engine.simulation import Simulation
     sim = Simulation(system)
     sim.set("AmbActuator.s", 1.2e-5)
     with pytest.raises(SimulationError) as info:
@@ -86,10 +86,10 @@ def test_refused_input_is_reported_at_the_time_of_the_call(system, use_native):
 def test_pythonfmu_state_is_released_before_exit(system):
     """pythonfmu 0.7.0 frees its interpreter state twice at process exit (valgrind: invalid read in
     finalizePythonInterpreter of a block freed by its static destructor), which corrupted the heap of
-    about one process in ten. The shim and ambex.component clear that state from an earlier exit
+    about one process in ten. The shim and ambex.engine.fmi clear that state from an earlier exit
     handler; calling the release with the libraries loaded and instances alive is harmless."""
-    from ambex.component import release_pythonfmu_libraries
-    from ambex.execution import Execution
+    from ambex.engine.fmi import release_pythonfmu_libraries
+    from ambex.engine.execution import Execution
     ex = Execution(system)
     ex.initialize(0.0, 0.01)
     try:

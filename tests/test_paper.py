@@ -13,7 +13,7 @@ import math
 import pytest
 
 from ambex import diagnosis as dg
-from ambex import paper
+from ambex.bearing import paper
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 BPFI_PAPER = 176.5  # Hz, the paper's simulated BPFI (= eq. 27)
@@ -26,7 +26,7 @@ LINE_MARGIN_DB = 20.0
 
 @pytest.fixture(scope="module")
 def system_path(fmu_dir):
-    from ambex.systems import write_default_ssp
+    from ambex.bearing.systems import write_default_ssp
 
     return write_default_ssp(fmu_dir)
 
@@ -41,8 +41,8 @@ def result(tmp_path_factory, system_path):
 @pytest.fixture(scope="module")
 def healthy(system_path):
     """A healthy bearing (dent_length = 0) with AMB force, diagnosed with the same envelope settings."""
-    from ambex.master import run_system
-    from ambex.ssp import read_system
+    from ambex.engine.run import run_system
+    from ambex.engine.ssp import read_system
 
     r = run_system(read_system(system_path), stop_time=1.2, step_size=5e-5, record=[paper.SIGNAL],
                    overrides={"BearingPedestal": {"dent_length": 0.0}, "BiasCurrent": {"i_bias": 1.0}})

@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ambex.build import FmuSource, build_fmu
-from ambex.coupled import Coupled
+from ambex.bearing.build import FmuSource, build_fmu
+from ambex.engine.coupled import Coupled
 from ambex.diagnosis import envelope_spectrum
-from ambex.execution import Execution
-from ambex.master import run_system
-from ambex.reference import rms
-from ambex.ssp import read_system
-from ambex.systems import split_system, write_default_ssp, write_split_ssp
+from ambex.engine.execution import Execution
+from ambex.engine.run import run_system
+from ambex.bearing.reference import rms
+from ambex.engine.ssp import read_system
+from ambex.bearing.systems import split_system, write_default_ssp, write_split_ssp
 from ambex_model import dynamics as dyn
 from ambex_model import split as sp
 from ambex_model.amb import amb_forces

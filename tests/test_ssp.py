@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from ambex.structure import Component, Connection, DefaultExperiment, SystemStructure
-from ambex import ssp as ssp_mod
-from ambex.ssp import read_system, write_ssd, write_ssp
+from ambex.engine.structure import Component, Connection, DefaultExperiment, SystemStructure
+from ambex.engine import ssp as ssp_mod
+from ambex.engine.ssp import read_system, write_ssd, write_ssp
 
 pytest.importorskip("pythonfmu")
 
@@ -432,7 +432,7 @@ try:
     _HAVE_LIBCOSIM = True
 except ImportError:  # optional test dependency
     _HAVE_LIBCOSIM = False
-from ambex import cosim_interop  # noqa: E402  (imports libcosimpy lazily)
+from ambex.hosts import libcosim as cosim_interop  # noqa: E402  (imports libcosimpy lazily)
 
 needs_libcosim = pytest.mark.skipif(not _HAVE_LIBCOSIM, reason="libcosimpy not installed")
 

@@ -1,4 +1,4 @@
-"""Tests for the FMI 2.0 status shim (fmu_src/ambex_fmukit/fmi2_status_shim.c).
+"""Tests for the FMI 2.0 status shim (harness/ambex/fmubuild/fmi2_status_shim.c).
 
 A tiny pythonfmu FMU is built from the slave below, the shim is installed
 into a copy of it, and both are driven through fmpy with a recording logger
@@ -37,7 +37,7 @@ from fmpy.fmi2 import (  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "fmu_src"))
 
-from ambex_fmukit.shim_build import (  # noqa: E402
+from ambex.fmubuild.shim import (  # noqa: E402
     compile_shim,
     default_libpython,
     install_shim_into_fmu,
@@ -407,7 +407,7 @@ def test_null_component_and_constants(fmus, tmp_path):
 
 
 def test_compile_error_is_reported(tmp_path, monkeypatch):
-    import ambex_fmukit.shim_build as sb
+    import ambex.fmubuild.shim as sb
 
     bad = tmp_path / "broken.c"
     bad.write_text("this is not C;\n")

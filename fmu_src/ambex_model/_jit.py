@@ -2,14 +2,19 @@
 
 numba keys its on-disk cache on the source file's path and modification time. An FMU's Python sources
 are unpacked into a fresh temporary folder by most importers, so numba's own cache would never hit and
-every run would pay the compile again. The locator below keys the cache on the file's *content*
-instead and keeps it under one user cache folder.
+every run would pay the compile again. The locator below keys the cache on *content* instead and keeps
+it under one user cache folder.
+
+The key is the content of every module of this package, not only of the file that defines the kernel:
+numba compiles the functions a kernel calls into it (`advance` carries `hertz_force` inside), so a key on
+the caller's file alone served the old physics after a called function changed.
 
 Set AMBEX_NO_JIT=1 to run the same functions as plain Python (slow, but independent of numba), and
 AMBEX_CACHE_DIR to choose the cache folder (default: $XDG_CACHE_HOME/ambex or ~/.cache/ambex).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from pathlib import Path
@@ -23,6 +28,15 @@ def cache_root() -> Path:
         return Path(explicit)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "ambex"
+
+
+@functools.lru_cache(maxsize=None)
+def _package_digest(package_dir: Path) -> str:
+    """A digest of the names and contents of all modules in `package_dir`."""
+    h = hashlib.sha256()
+    for path in sorted(package_dir.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:20]
 
 
 def _install_locator() -> bool:
@@ -39,7 +53,8 @@ def _install_locator() -> bool:
     class _ContentKeyedLocator(caching._CacheLocator):
         def __init__(self, py_func, py_file):
             self._py_file = py_file
-            digest = hashlib.sha256(Path(py_file).read_bytes()).hexdigest()[:20]
+            # Per folder: another copy of this package (another FMU's, another version) gets its own key.
+            digest = _package_digest(Path(py_file).parent)
             self._digest = digest
             self._cache_path = str(cache_root() / "numba" / f"{Path(py_file).stem}-{digest}")
 

@@ -1,10 +1,48 @@
-"""ambex: FMI 2.0 co-simulation of a ball bearing with an inner-race dent excited by an AMB, and its master."""
-from .api import Simulation, load_system
-from .component import ComponentError
-from .execution import IncompatibleComponent
-from .master import SimulationError, run_system
-from .observers import Results
+"""ambex: FMI 2.0 co-simulation of a ball bearing with an inner-race dent excited by an AMB, and its master.
+
+The package has three homes:
+
+- `ambex.engine`: the co-simulation engine (system structure, SSP, the FMI import layer, execution,
+  algorithms, observers, native loop, the run); it knows nothing about bearings;
+- `ambex.bearing`: the bearing application (the shipped systems, the monolithic reference, the paper
+  reproduction, the FMU build, the diagnose command);
+- `ambex.diagnosis`: signal analysis on arrays (envelope spectra, fault families), knowing neither FMI nor
+  the engine's result files.
+
+This module is the facade most users need: `load_system` (which also knows the shipped "default" system),
+`Simulation`, `run_system`, `Results` and the errors.
+"""
+from pathlib import Path
+
+from .engine.execution import IncompatibleComponent
+from .engine.fmi import ComponentError
+from .engine.observers import Results
+from .engine.run import SimulationError, run_system
+from .engine.simulation import Simulation
 
 __version__ = "0.1.0"
-__all__ = ["Simulation", "load_system", "run_system", "Results", "ComponentError", "SimulationError",
+__all__ = ["Simulation", "load_system", "run_system", "reference", "Results", "ComponentError", "SimulationError",
            "IncompatibleComponent", "__version__"]
+
+
+def load_system(path: "Path | str | None" = None) -> Simulation:
+    """Load an .ssp archive or an .ssd file (next to its FMUs); None or "default": the shipped system,
+    built first if build/fmus is missing or older than the sources."""
+    from .engine import simulation
+
+    if path is None or str(path) == "default":
+        from .bearing.build import default_ssp_path
+        path = default_ssp_path(build_if_missing=True)
+    return simulation.load_system(path)
+
+
+def reference(sim: Simulation, *, stop_time: float | None = None, step_size: float | None = None,
+              overrides: dict | None = None) -> Results:
+    """The paper's physics of `sim`'s system integrated monolithically (no FMU boundary); see
+    `ambex.bearing.reference.simulate_reference`."""
+    from .bearing.reference import simulate_reference
+
+    exp = sim.system.experiment
+    return simulate_reference(sim.system, stop_time=stop_time or exp.stop_time or 1.2,
+                              step_size=step_size or exp.step_size or 5e-5, start_time=exp.start_time,
+                              overrides=overrides)

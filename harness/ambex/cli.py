@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
                     "bearing (Xu, Zhou, Jin): FMI 2.0 FMUs and the master that steps them.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    from . import build
+    from .bearing import build
     p = sub.add_parser("build", help="build the FMUs and the SSP systems (same as python build_fmu.py)",
                        description="Build BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu (and the other FMUs) "
                                    "and the SSP systems from fmu_src/.")
@@ -40,14 +40,14 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("paper", help="reproduce the paper's Fig. 5: with and without AMB force (the main job)",
                        description="Run the default system at 1800 rpm, l = 0.2 mm, 1.2 s with bias current 1 A and "
                                    "0 A; write the figures, summary.json and the CSV results.")
-    from . import paper
+    from .bearing import paper
     paper.add_arguments(p)
     p.set_defaults(handler=paper.run)
 
     p = sub.add_parser("diagnose", help="envelope analysis and fault classification of a results CSV or .mat record",
                        description="Envelope spectrum, fault-frequency families and a classification (inner race, "
                                    "outer race, ball, none) of one vibration signal.")
-    from . import diagnose_cmd
+    from .bearing import diagnose_cmd
     diagnose_cmd.add_arguments(p)
     p.set_defaults(handler=diagnose_cmd.run)
 
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    from .algorithms import ALGORITHMS
+    from .engine.algorithms import ALGORITHMS
     p.add_argument("system", help="an .ssp archive, an .ssd file next to its FMUs, or 'default'")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time [s]")
     p.add_argument("--start-time", type=float, metavar="T0", help="start time [s]")
@@ -83,10 +83,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_command(args) -> int:
-    from .api import load_system
-    from .component import ComponentError
-    from .execution import IncompatibleComponent
-    from .master import SimulationError
+    from . import load_system
+    from .engine.fmi import ComponentError
+    from .engine.execution import IncompatibleComponent
+    from .engine.run import SimulationError
 
     try:
         sim = load_system(args.system)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .algorithms import ALGORITHMS, make_algorithm
-from .component import ComponentError
+from .fmi import ComponentError
 from .execution import Execution
 from .observers import CsvWriter, Recorder, Results
 from .structure import SystemStructure

@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import diagnosis as dg
+from .. import diagnosis as dg
 
 __all__ = ["reproduce", "add_arguments", "run", "PAPER", "RECORD", "ENVELOPE"]
 
@@ -367,8 +367,8 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
     dict
         The summary (also written to ``out_dir/summary.json``).
     """
-    from .master import run_system
-    from .ssp import read_system
+    from ..engine.run import run_system
+    from ..engine.ssp import read_system
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -12,9 +12,9 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
-from .component import FmuComponent
+from .fmi import FmuComponent
 from .execution import check_fit
-from .master import run_system
+from .run import run_system
 from .observers import Results
 from .structure import SystemStructure
 
@@ -75,30 +75,11 @@ class Simulation:
                           out_dir=Path(out_dir) if out_dir is not None else None, run_name=run_name,
                           overrides=overrides, progress=progress)
 
-    def reference(self, *, stop_time: float | None = None, step_size: float | None = None,
-                  overrides: dict[str, dict] | None = None) -> Results:
-        """The same physics integrated monolithically (the paper's components only)."""
-        from .reference import simulate_reference
-        exp = self.system.experiment
-        return simulate_reference(self.system, stop_time=stop_time or exp.stop_time or 1.2,
-                                  step_size=step_size or exp.step_size or 5e-5, start_time=exp.start_time,
-                                  overrides=overrides)
 
-
-def load_system(path: Path | str | None = None) -> Simulation:
-    """Load an .ssp archive or an .ssd file (next to its FMUs); None: the shipped default system."""
+def load_system(path: Path | str) -> Simulation:
+    """Load an .ssp archive or an .ssd file (next to its FMUs)."""
     from .ssp import read_system
-    if path is None or str(path) == "default":
-        path = default_ssp_path(build_if_missing=True)
     return Simulation(read_system(Path(path)))
-
-
-def default_ssp_path(build_if_missing: bool = False, quiet: bool = True) -> Path:
-    """build/fmus/ambex.ssp; with `build_if_missing`, (re)built first if absent or older than the sources."""
-    from .build import DEFAULT_OUT, ensure_built
-    if build_if_missing:
-        ensure_built(DEFAULT_OUT, quiet=quiet)
-    return DEFAULT_OUT / "ambex.ssp"
 
 
 def _typed(fmi_type: str, value, name: str):
@@ -116,7 +97,7 @@ def _typed(fmi_type: str, value, name: str):
                 raise ValueError
             return int(value)
         if fmi_type == "Boolean":
-            from .component import _as_bool
+            from .fmi import _as_bool
             return _as_bool(value)
         return str(value)
     except (TypeError, ValueError):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .component import Buffer, FmuComponent
+from .fmi import Buffer, FmuComponent
 from .structure import SystemStructure
 
 

@@ -51,7 +51,7 @@ def build_fmu(source: FmuSource, out_dir: Path, *, shim: bool = True) -> Path:
         fmu = FmuBuilder.build_FMU(script, dest=out_dir, project_files=[*packages, requirements])
     fmu = Path(fmu)
     if shim and sys.platform.startswith("linux"):
-        from ambex_fmukit.shim_build import install_shim_into_fmu
+        from ..fmubuild.shim import install_shim_into_fmu
         install_shim_into_fmu(fmu, source.model_identifier)
         # pythonfmu's win64 library would report every error as fmi2OK (no shim there): not shipped.
         _drop_entries(fmu, "binaries/win64/")
@@ -136,3 +136,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     build_all(args.out, quiet=args.quiet)
     return 0
+
+
+def default_ssp_path(build_if_missing: bool = False, quiet: bool = True) -> Path:
+    """build/fmus/ambex.ssp; with `build_if_missing`, (re)built first if absent or older than the sources."""
+    if build_if_missing:
+        ensure_built(DEFAULT_OUT, quiet=quiet)
+    return DEFAULT_OUT / "ambex.ssp"

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import diagnosis as dg
+from .. import diagnosis as dg
 
 __all__ = ["add_arguments", "run"]
 

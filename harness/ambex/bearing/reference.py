@@ -13,8 +13,8 @@ import numpy as np
 from ambex_model import dynamics as dyn
 from ambex_model.parameters import AMB_DEFAULTS, PLANT_DEFAULTS, amb_from_named, plant_from_named
 
-from .observers import Results
-from .structure import SystemStructure
+from ..engine.observers import Results
+from ..engine.structure import SystemStructure
 
 PLANT_COLUMNS = ["x_s", "y_s", "x_p", "y_p", "v_x_s", "v_y_s", "v_x_p", "v_y_p", "a_x_p", "a_y_p", "F_bx", "F_by",
                  "dx_sp", "dy_sp"]

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .structure import Component, DefaultExperiment, SystemStructure, connections_from_pairs
+from ..engine.structure import Component, DefaultExperiment, SystemStructure, connections_from_pairs
 
 PAPER_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=1.2, step_size=5e-5)
 
@@ -37,7 +37,7 @@ def default_system(fmu_dir: Path) -> SystemStructure:
 def write_default_ssp(fmu_dir: Path) -> Path:
     import warnings
 
-    from .ssp import write_ssp
+    from ..engine.ssp import write_ssp
     with warnings.catch_warnings():
         # K_b's unit N/m^1.5 has no integer base-unit exponents, so SSP (like FMI) cannot define it; known.
         warnings.filterwarnings("ignore", message=r".*unit 'N/m1\.5'")
@@ -84,7 +84,7 @@ def split_system(fmu_dir: Path) -> SystemStructure:
 def write_split_ssp(fmu_dir: Path) -> Path:
     import warnings
 
-    from .ssp import write_ssp
+    from ..engine.ssp import write_ssp
     with warnings.catch_warnings():
         # K_b's unit N/m^1.5 has no integer base-unit exponents, so SSP (like FMI) cannot define it; known.
         warnings.filterwarnings("ignore", message=r".*unit 'N/m1\.5'")

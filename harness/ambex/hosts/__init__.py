@@ -1,0 +1,1 @@
+"""Running ambex's systems in third-party co-simulation hosts (libcosim, ...), for cross-checks and interop."""
