@@ -67,6 +67,11 @@ class Bearing(Fmi2Slave):
           getter=lambda: self.ys[0] - self.out[sp.SO_XP])
         O("dy_sp", "Rotor-stator displacement y_s - y_p", "m", depends_on=("y_p",),
           getter=lambda: self.ys[1] - self.out[sp.SO_YP])
+        # What an AMB controller's sensors see: the rotor relative to the stator, which sits on the pedestal.
+        O("v_dx_sp", "Rotor-stator velocity v_x_s - v_x_p", "m/s", depends_on=("v_x_p",),
+          getter=lambda: self.ys[2] - self.v_x_p)
+        O("v_dy_sp", "Rotor-stator velocity v_y_s - v_y_p", "m/s", depends_on=("v_y_p",),
+          getter=lambda: self.ys[3] - self.v_y_p)
 
     def _characteristics(self) -> dict:
         return bearing_characteristics({**D0, **{name: getattr(self, name) for name in OWN}})

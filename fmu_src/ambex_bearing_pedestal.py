@@ -48,6 +48,9 @@ class BearingPedestal(Fmi2Slave):
           getter=lambda: self.out[dyn.O_FBY])
         O("dx_sp", "Rotor-stator displacement x_s - x_p", "m", getter=lambda: self.y[0] - self.y[2])
         O("dy_sp", "Rotor-stator displacement y_s - y_p", "m", getter=lambda: self.y[1] - self.y[3])
+        # What an AMB controller's sensors see: the rotor relative to the stator, which sits on the pedestal.
+        O("v_dx_sp", "Rotor-stator velocity v_x_s - v_x_p", "m/s", getter=lambda: self.y[4] - self.y[6])
+        O("v_dy_sp", "Rotor-stator velocity v_y_s - v_y_p", "m/s", getter=lambda: self.y[5] - self.y[7])
 
     def _characteristics(self) -> dict:
         return bearing_characteristics({name: getattr(self, name) for name in D0})

@@ -17,6 +17,13 @@ UNITS: dict[str, tuple[dict[str, int], float, dict[str, float]]] = {
     # Hertz stiffness: kg m^-1/2 s^-2 has a half-integer exponent, which FMI 2.0 base units cannot express.
     "N/m1.5": ({}, 1.0, {}),
     "A": ({"A": 1}, 1.0, {"mA": 1e3}),
+    # Scaled units for FMUs of other makers' habits (a controller in mA and mm); ambex's own FMUs use SI.
+    "mA": ({"A": 1}, 1e-3, {}),
+    "mm": ({"m": 1}, 1e-3, {}),
+    # Controller gains: coil current per position error, per velocity, per integrated error.
+    "A/m": ({"A": 1, "m": -1}, 1.0, {"A/um": 1e-6}),
+    "A.s/m": ({"A": 1, "s": 1, "m": -1}, 1.0, {}),
+    "A/(m.s)": ({"A": 1, "m": -1, "s": -1}, 1.0, {}),
     "H/m": ({"kg": 1, "m": 1, "s": -2, "A": -2}, 1.0, {}),
     "rad": ({"rad": 1}, 1.0, {"deg": 180.0 / math.pi}),
     "rad/s": ({"rad": 1, "s": -1}, 1.0, {"rpm": 60.0 / (2.0 * math.pi)}),

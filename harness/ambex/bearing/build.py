@@ -29,6 +29,8 @@ FMUS = (
     FmuSource("BiasCurrent", "ambex_bias_current.py"),
     FmuSource("Bearing", "ambex_bearing.py"),
     FmuSource("Pedestal", "ambex_pedestal.py"),
+    FmuSource("PdController", "ambex_pd_controller.py"),
+    FmuSource("AmbExciter", "ambex_amb_exciter.py"),
 )
 
 
