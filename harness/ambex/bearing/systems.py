@@ -19,6 +19,18 @@ DEFAULT_CONNECTIONS = (
 )
 
 
+# What the controller slot may read: the rotor's displacement relative to the AMB stator (which sits on the
+# pedestal), what the actuator takes as dx, dy, and its velocity. Optional: a controller without such an
+# input (BiasCurrent) drops the connection, one with it (PdController, AmbExciter, a user's) is fed.
+CONTROLLER = "BiasCurrent"
+SENSOR_SIGNALS = (("dx_sp", "dx"), ("dy_sp", "dy"), ("v_dx_sp", "v_dx"), ("v_dy_sp", "v_dy"))
+
+
+def sensor_connections(plant: str) -> list:
+    return connections_from_pairs([(f"{plant}.{out}", f"{CONTROLLER}.{inp}") for out, inp in SENSOR_SIGNALS],
+                                  optional=True)
+
+
 def default_system(fmu_dir: Path) -> SystemStructure:
     fmu_dir = Path(fmu_dir)
     return SystemStructure(
@@ -29,7 +41,7 @@ def default_system(fmu_dir: Path) -> SystemStructure:
             Component("AmbActuator", fmu_dir / "AmbActuator.fmu", {}),
             Component("BiasCurrent", fmu_dir / "BiasCurrent.fmu", {"i_bias": 1.0, "t_on": 0.0}),
         ],
-        connections=connections_from_pairs(DEFAULT_CONNECTIONS),
+        connections=connections_from_pairs(DEFAULT_CONNECTIONS) + sensor_connections("BearingPedestal"),
         experiment=PAPER_EXPERIMENT,
     )
 
@@ -76,7 +88,7 @@ def split_system(fmu_dir: Path) -> SystemStructure:
             Component("AmbActuator", fmu_dir / "AmbActuator.fmu", {}),
             Component("BiasCurrent", fmu_dir / "BiasCurrent.fmu", {"i_bias": 1.0, "t_on": 0.0}),
         ],
-        connections=connections_from_pairs(SPLIT_CONNECTIONS),
+        connections=connections_from_pairs(SPLIT_CONNECTIONS) + sensor_connections("Bearing"),
         experiment=PAPER_EXPERIMENT,
     )
 

@@ -41,13 +41,15 @@ import urllib.parse
 import urllib.request
 import warnings
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from lxml import etree
 
-from .structure import Component, Connection, DefaultExperiment, SystemStructure
+from .structure import (Component, Connection, DefaultExperiment, LinearTransformation, SystemStructure,
+                        drop_unmatched_optional)
+from .units import scale_between
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -57,6 +59,11 @@ OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 AMBEX_NS = "urn:com.ambex:ssp-annotations:1.0"
 
 AMBEX_ANNOTATION = "com.ambex.master"
+# An optional connection (see structure.Connection) is marked in its ssd:Connection's annotations; one whose
+# end the FMUs lack (a sensor signal the controller in the slot does not read) is kept in the system's
+# annotations instead, so that other tools see a valid SSD and ambex can wire it again after a swap.
+CONNECTION_ANNOTATION = "com.ambex.connection"
+OPTIONAL_CONNECTIONS_ANNOTATION = "com.ambex.optional-connections"
 OSP_ANNOTATION = "com.opensimulationplatform"
 FMU_MIME = "application/x-fmu-sharedlibrary"
 SSV_MIME = "application/x-ssp-parameter-set"
@@ -209,6 +216,9 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
             infos[c.name] = _fmu_info(Path(c.fmu_path))
 
     # --- check connections against the FMU interfaces
+    unwired: list[Connection] = []
+    if len(infos) == len(system.components):
+        system, unwired = drop_unmatched_optional(system, {n: i.variables for n, i in infos.items()})
     for con in system.connections:
         if con.src in infos and con.dst in infos:
             sv = infos[con.src].variables.get(con.src_var)
@@ -225,6 +235,8 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
                                  f"{dv.causality!r}, expected 'input'")
             if sv.type != dv.type:
                 raise ValueError(f"connection {con}: type mismatch {sv.type} -> {dv.type}")
+            if con.transformation is not None and sv.type != "Real":
+                raise ValueError(f"connection {con}: a LinearTransformation needs Real variables, not {sv.type}")
 
     root = etree.Element(_q(SSD_NS, "SystemStructureDescription"), nsmap=NSMAP)
     root.set("version", "1.0")
@@ -305,9 +317,30 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
     if system.connections:
         conns = etree.SubElement(sys_el, _q(SSD_NS, "Connections"))
         for con in system.connections:
-            etree.SubElement(conns, _q(SSD_NS, "Connection"), startElement=con.src,
-                             startConnector=con.src_var, endElement=con.dst,
-                             endConnector=con.dst_var)
+            ce = etree.SubElement(conns, _q(SSD_NS, "Connection"), startElement=con.src,
+                                  startConnector=con.src_var, endElement=con.dst,
+                                  endConnector=con.dst_var)
+            if con.transformation is not None:
+                # The transformation is the whole conversion (ambex's meaning); without this flag SSP
+                # tools would convert the connectors' units as well.
+                ce.set("suppressUnitConversion", "true")
+                etree.SubElement(ce, _q(SSC_NS, "LinearTransformation"),
+                                 factor=_fmt_float(con.transformation.factor),
+                                 offset=_fmt_float(con.transformation.offset))
+            if con.optional:
+                a = etree.SubElement(etree.SubElement(ce, _q(SSD_NS, "Annotations")),
+                                     _q(SSC_NS, "Annotation"), type=CONNECTION_ANNOTATION)
+                etree.SubElement(a, _q(AMBEX_NS, "Optional"))
+    if unwired:
+        a = etree.SubElement(etree.SubElement(sys_el, _q(SSD_NS, "Annotations")),
+                             _q(SSC_NS, "Annotation"), type=OPTIONAL_CONNECTIONS_ANNOTATION)
+        a = etree.SubElement(a, _q(AMBEX_NS, "OptionalConnections"))  # an annotation holds one element
+        for con in unwired:
+            c_el = etree.SubElement(a, _q(AMBEX_NS, "Connection"), startElement=con.src,
+                                    startConnector=con.src_var, endElement=con.dst, endConnector=con.dst_var)
+            if con.transformation is not None:
+                c_el.set("factor", _fmt_float(con.transformation.factor))
+                c_el.set("offset", _fmt_float(con.transformation.offset))
 
     if units_needed:
         units_el = etree.SubElement(root, _q(SSD_NS, "Units"))
@@ -585,7 +618,7 @@ def read_system(path: Path | str, extract_to: Path | str | None = None, *,
         components.append(Component(cname, fmu, params))
 
     names = {c.name for c in components}
-    connections: list[Connection] = []
+    read: list[tuple[Connection, bool]] = []  # (connection, suppressUnitConversion)
     for ce in sys_el.findall("ssd:Connections/ssd:Connection", NSMAP):
         a = {k: ce.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector")}
         desc = (f"{a['startElement']}.{a['startConnector']} -> "
@@ -602,18 +635,66 @@ def read_system(path: Path | str, extract_to: Path | str | None = None, *,
             if connectors[el_name] and con_name not in connectors[el_name]:
                 raise ValueError(f"connection {desc}: element {el_name!r} has no connector "
                                  f"{con_name!r}")
+        transformation = None
         for t in ce:
             if isinstance(t.tag, str) and etree.QName(t).localname.endswith("Transformation"):
-                raise ValueError(f"connection {desc}: {etree.QName(t).localname} is not supported")
-        connections.append(Connection(a["startElement"], a["startConnector"],
-                                      a["endElement"], a["endConnector"]))
+                if t.tag != _q(SSC_NS, "LinearTransformation"):
+                    raise ValueError(f"connection {desc}: {etree.QName(t).localname} is not supported")
+                transformation = _read_linear(t, f"connection {desc}")
+        optional = any(ann.get("type") == CONNECTION_ANNOTATION and ann.find("ambex:Optional", NSMAP) is not None
+                       for ann in ce.findall("ssd:Annotations/ssc:Annotation", NSMAP))
+        suppress = _parse_bool(ce.get("suppressUnitConversion", "false"), f"connection {desc}")
+        read.append((Connection(a["startElement"], a["startConnector"], a["endElement"], a["endConnector"],
+                                optional, transformation), suppress))
+    for ann in sys_el.findall("ssd:Annotations/ssc:Annotation", NSMAP):
+        if ann.get("type") != OPTIONAL_CONNECTIONS_ANNOTATION:
+            continue
+        for ce in ann.findall("ambex:OptionalConnections/ambex:Connection", NSMAP):
+            a = {k: ce.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector")}
+            desc = f"{a['startElement']}.{a['startConnector']} -> {a['endElement']}.{a['endConnector']}"
+            if None in a.values() or a["startElement"] not in names or a["endElement"] not in names:
+                raise ValueError(f"optional connection {desc}: needs startElement/startConnector/endElement/"
+                                 f"endConnector of known elements (elements: {', '.join(sorted(names))})")
+            transformation = _read_linear(ce, f"optional connection {desc}") if ce.get("factor") else None
+            read.append((Connection(a["startElement"], a["startConnector"], a["endElement"],
+                                    a["endConnector"], True, transformation), True))
 
     experiment = _read_experiment(root.find("ssd:DefaultExperiment", NSMAP))
+    infos = _fmu_infos(components) if check_fmus else {}
+    connections = [c if suppress else _with_unit_conversion(c, infos) for c, suppress in read]
     system = SystemStructure(name, components, connections, experiment)
     system.validate_names()
     if check_fmus:
-        _check_against_fmus(system)
+        _check_against_fmus(system, infos)
     return system
+
+
+def _with_unit_conversion(con: Connection, infos: dict[str, _FmuInfo]) -> Connection:
+    """`con` with the SSP unit conversion between its connectors folded into its transformation (the unit
+    conversion first, then the SSD's LinearTransformation, if any)."""
+    if con.src not in infos:
+        return con
+    sv = infos[con.src].variables.get(con.src_var)
+    dv = infos[con.dst].variables.get(con.dst_var)
+    if sv is None or dv is None or sv.type != "Real" or sv.unit == dv.unit or not (sv.unit and dv.unit):
+        return con
+    k = scale_between(infos[con.src].units.get(sv.unit), infos[con.dst].units.get(dv.unit))
+    if k is None:
+        return con  # not convertible: the compatibility check says so
+    t = con.transformation or LinearTransformation()
+    return replace(con, transformation=LinearTransformation(t.factor * k, t.offset))
+
+
+def _read_linear(el: etree._Element, where: str) -> LinearTransformation:
+    values = []
+    for attr, default in (("factor", "1.0"), ("offset", "0.0")):
+        try:
+            values.append(float(el.get(attr, default)))
+        except ValueError:
+            raise ValueError(f"{where}: LinearTransformation {attr} = {el.get(attr)!r} is not a number") from None
+        if not math.isfinite(values[-1]):
+            raise ValueError(f"{where}: LinearTransformation {attr} = {el.get(attr)!r} is not finite")
+    return LinearTransformation(*values)
 
 
 def _read_experiment(de: etree._Element | None) -> DefaultExperiment:
@@ -648,13 +729,18 @@ def _read_experiment(de: etree._Element | None) -> DefaultExperiment:
                              step if step is not None else osp_step)
 
 
-def _check_against_fmus(system: SystemStructure) -> None:
+def _fmu_infos(components: list[Component]) -> dict[str, _FmuInfo]:
     infos = {}
-    for c in system.components:
+    for c in components:
         try:
             infos[c.name] = _fmu_info(c.fmu_path)
         except Exception as e:
             raise ValueError(f"component {c.name!r}: cannot read FMU {c.fmu_path}: {e}") from e
+    return infos
+
+
+def _check_against_fmus(system: SystemStructure, infos: dict[str, _FmuInfo]) -> None:
+    system, _ = drop_unmatched_optional(system, {n: i.variables for n, i in infos.items()})
     for con in system.connections:
         for comp, var in ((con.src, con.src_var), (con.dst, con.dst_var)):
             if var not in infos[comp].variables:
