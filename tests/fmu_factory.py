@@ -5,6 +5,7 @@ import itertools
 import shutil
 from pathlib import Path
 
+import ambex_cache
 import ambex_fmukit
 import ambex_model
 
@@ -29,6 +30,7 @@ def build_test_fmu(script: str, class_name: str, out_dir: Path) -> Path:
         dest = src / pkg.name
         shutil.copytree(pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.c", "shim_build.py"))
         files.append(dest)
+    files.append(Path(ambex_cache.__file__))
     fmu = Path(FmuBuilder.build_FMU(script_path, dest=out_dir, project_files=files))
     install_shim_into_fmu(fmu, class_name)
     return fmu

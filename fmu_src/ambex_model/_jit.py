@@ -19,15 +19,11 @@ import hashlib
 import os
 from pathlib import Path
 
+from ambex_cache import cache_root
+
 JIT_DISABLED = os.environ.get("AMBEX_NO_JIT", "").strip() not in ("", "0")
 
 
-def cache_root() -> Path:
-    explicit = os.environ.get("AMBEX_CACHE_DIR")
-    if explicit:
-        return Path(explicit)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "ambex"
 
 
 @functools.lru_cache(maxsize=None)

@@ -8,6 +8,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import ambex_cache
 import ambex_fmukit
 import ambex_model
 
@@ -45,6 +46,7 @@ def build_fmu(source: FmuSource, out_dir: Path, *, shim: bool = True) -> Path:
             dest = tmp / pkg.name
             shutil.copytree(pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.so", "*.o", "*.c", "shim_build.py"))
             packages.append(dest)
+        packages.append(Path(ambex_cache.__file__))  # the cache folder rule, imported by ambex_model._jit
         requirements = tmp / "requirements.txt"
         requirements.write_text(REQUIREMENTS)
         script = FMU_SRC / source.script
