@@ -55,9 +55,10 @@ def breakdown(ssp: Path) -> list[tuple[str, float]]:
                 clock[0] += 5e-5
             rows.append((f"{n}: doStep", per_call_us(step)))
         for n in ex.names:
-            rows.append((f"{n}: getReal x{len(ex.outputs[n].names)}", per_call_us(lambda n=n: ex.read_outputs(n, 0.0))))
-            if ex.inputs[n] is not None:
-                rows.append((f"{n}: route + setReal x{len(ex.inputs[n].names)}",
+            rows.append((f"{n}: getReal x{len(ex.output_buffer(n).names)}",
+                         per_call_us(lambda n=n: ex.read_outputs(n, 0.0))))
+            if ex.input_buffer(n) is not None:
+                rows.append((f"{n}: route + setReal x{len(ex.input_buffer(n).names)}",
                              per_call_us(lambda n=n: ex.set_inputs(n, 0.0))))
     finally:
         ex.terminate()

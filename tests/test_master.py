@@ -170,7 +170,8 @@ def test_gauss_seidel_order_comes_from_model_structure(ssp):
         assert order.index("AmbActuator") > order.index("BearingPedestal")
         # The plant -> AMB -> plant loop is cut at the plant, which has no direct feedthrough.
         assert ex.step_order.index("BearingPedestal") < ex.step_order.index("AmbActuator")
-        assert ex.feedthrough == {"BearingPedestal": False, "AmbActuator": True, "BiasCurrent": False}
+        assert {n: ex.has_feedthrough(n) for n in ex.names} == {"BearingPedestal": False, "AmbActuator": True,
+                                                                 "BiasCurrent": False}
     finally:
         ex.terminate()
 

@@ -16,8 +16,8 @@ RECORD = ["BearingPedestal.a_y_p", "BearingPedestal.dy_sp", "AmbActuator.F_MY", 
 
 @pytest.fixture(scope="module")
 def system(fmu_dir):
-    if native.library() is None:
-        pytest.skip(f"no native executor: {native.library_error()}")
+    # CI has a C compiler (see COMMON.md): an executor that does not build is a failure, not a skip.
+    assert native.library() is not None, f"no native executor: {native.library_error()}"
     return load_system(write_default_ssp(fmu_dir)).system
 
 

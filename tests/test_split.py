@@ -319,15 +319,14 @@ def test_swapped_pedestal_static_deflection_and_resonance(ssps, stiff_pedestal):
 
 
 def test_user_pedestal_without_states_support_still_couples(ssps, stiff_pedestal):
-    """The coupled algorithm uses only inputs and doStep: it never asks a group member for its FMU state."""
+    """The coupled algorithm uses only inputs and doStep: it never asks a group member for its FMU state (the
+    Execution protocol it steps through has no state call at all, see tests/test_protocol.py)."""
     system = read_system(ssps[1]).replace_component("Pedestal", stiff_pedestal)
     ex = Execution(system)
     try:
         algo = Coupled(substeps=2)
         ex.initialize(0.0, 0.01)
         algo.initialize(ex)
-        for comp in ex.components.values():
-            comp.save_state = comp.restore_state = None  # any use would raise TypeError
         t = 0.0
         for _ in range(20):
             algo.step(ex, t, H)

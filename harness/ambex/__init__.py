@@ -14,7 +14,7 @@ This module is the facade most users need: `load_system` (which also knows the s
 """
 from pathlib import Path
 
-from .engine.execution import IncompatibleComponent
+from .engine.interface import IncompatibleComponent
 from .engine.fmi import ComponentError
 from .engine.observers import Results
 from .engine.run import SimulationError, run_system

@@ -85,7 +85,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 def run_command(args) -> int:
     from . import load_system
     from .engine.fmi import ComponentError
-    from .engine.execution import IncompatibleComponent
+    from .engine.interface import IncompatibleComponent
     from .engine.run import SimulationError
 
     try:

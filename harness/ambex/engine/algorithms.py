@@ -1,7 +1,10 @@
 """Fixed-step co-simulation algorithms: how time advances, given an Execution's primitives.
 
-Both hold each input constant over a communication step (zero-order hold) and route values at every
-communication point.
+They hold each input constant over a communication step (zero-order hold) and route values at every
+communication point. An algorithm is an object with `name` and `step(ex, t, h)`, and optionally
+`initialize(ex)` (called once after Execution.initialize), `options` (a dict for the results' metadata)
+and `traceable` (its step makes the same calls every step, so the native loop can repeat them). It uses
+`ex` only through the protocol in execution.py's docstring.
 """
 from __future__ import annotations
 
@@ -15,9 +18,8 @@ class Jacobi:
     traceable = True  # the same calls every step: ambex.native can repeat them in C
 
     def step(self, ex: Execution, t: float, h: float) -> None:
-        comps = ex.components
         for n in ex.names:
-            comps[n].do_step(t, h)
+            ex.do_step(n, t, h)
         ex.refresh(t + h)
 
 
@@ -29,12 +31,11 @@ class GaussSeidel:
     traceable = True
 
     def step(self, ex: Execution, t: float, h: float) -> None:
-        comps = ex.components
         stepped = set()
         for n in ex.step_order:
-            if ex.sources[n] & stepped:  # a source is already at t + h: take its newest outputs
+            if ex.sources(n) & stepped:  # a source is already at t + h: take its newest outputs
                 ex.set_inputs(n, t)
-            comps[n].do_step(t, h)
+            ex.do_step(n, t, h)
             ex.read_outputs(n, t + h)
             stepped.add(n)
         ex.refresh(t + h, read=False)
@@ -50,9 +51,8 @@ class ClassicJacobi:
     traceable = True
 
     def step(self, ex: Execution, t: float, h: float) -> None:
-        comps = ex.components
         for n in ex.names:
-            comps[n].do_step(t, h)
+            ex.do_step(n, t, h)
         for n in ex.names:
             ex.read_outputs(n, t + h)
         for n in ex.names:

@@ -51,8 +51,6 @@ master.run_system(algorithm=Coupled(substeps=10)); the name "coupled" gives the 
 """
 from __future__ import annotations
 
-import math
-
 from .execution import Execution
 
 
@@ -84,10 +82,8 @@ class Coupled:
     # ------------------------------------------------------------------ set-up
     def initialize(self, ex: Execution) -> None:
         """Find the groups, order them and precompute their routes (after Execution.initialize, before stepping)."""
-        if not hasattr(ex, "routes"):
-            raise RuntimeError("coupled: initialize(ex) needs an initialized Execution (its routes)")
         if self.requested_group is not None:
-            unknown = [n for n in self.requested_group if n not in ex.components]
+            unknown = [n for n in self.requested_group if n not in ex.names]
             if unknown:
                 raise ValueError(f"coupled: group names unknown components {', '.join(unknown)} "
                                  f"(components: {', '.join(ex.names)})")
@@ -101,32 +97,24 @@ class Coupled:
         self._ex = ex
 
     def _plan(self, ex: Execution, members: list[str]):
-        members_set = set(members)
-        pos = {n: i for i, n in enumerate(members)}
         # Per member, the routes from group members stepped before it: these get the trapezoidal hold.
-        held = {}
-        for n in members:
-            idx = [k for k, con in enumerate(c for c in ex.system.connections if c.dst == n)
-                   if con.src in members_set and pos[con.src] < pos[n]]
-            held[n] = [ex.routes[n][k] for k in idx]
-        # Refresh at inner points: (name, set inputs first?). A member listed twice (a loop cut, see
-        # Execution._evaluation_order) is first only read: the outputs the others take from it do not depend
-        # on its inputs. Inputs from outside the group are held, so nothing read later changes an input
-        # already set, and no late setting of inputs (as in Execution.refresh) is needed.
-        order = [n for n in ex.evaluation_order if n in members_set]
-        evaluation = [(n, ex.feedthrough[n] and n not in order[i + 1:]) for i, n in enumerate(order)]
-        late = [n for n in members if not ex.feedthrough[n]]
+        held = {n: ex.routes_into(n, sources=set(members[:i])) for i, n in enumerate(members)}
+        # Refresh at inner points, as Execution.evaluation restricted to the group (a member listed twice, a
+        # loop cut, is first only read). Inputs from outside the group are held, so nothing read later
+        # changes an input already set, and no late setting of inputs (as in Execution.refresh) is needed.
+        members_set = set(members)
+        evaluation = [(e.name, e.set_inputs) for e in ex.evaluation if e.name in members_set]
+        late = [n for n in members if not ex.has_feedthrough(n)]
         return members, held, evaluation, late
 
     # ------------------------------------------------------------------ stepping
     traceable = True  # the same calls every step (ambex.native repeats them in C)
 
     def step(self, ex: Execution, t: float, h: float) -> None:
-        if self._ex is not getattr(ex, "execution", ex):  # (a tracer stands for the Execution it records)
+        if self._ex is None:  # stepped without initialize (run_system calls it once per run)
             self.initialize(ex)
-        comps = ex.components
         for n in self._outer:  # inputs of time t, outputs held over H for the groups
-            comps[n].do_step(t, h)
+            ex.do_step(n, t, h)
         m = self.substeps
         hi = h / m
         mean = self.hold == "mean"
@@ -137,7 +125,7 @@ class Coupled:
                 for n in members:
                     if held[n]:
                         ex.set_inputs_held(n, held[n], snap[n], mean, tj)
-                    comps[n].do_step(tj, hi)
+                    ex.do_step(n, tj, hi)
                     ex.read_outputs(n, tj + hi)
                 if j < m - 1:  # an inner communication point: route within the group, outer inputs held
                     t_next = tj + hi
@@ -150,16 +138,10 @@ class Coupled:
         ex.refresh(t + h)
 
 
-def _dynamic(comp) -> bool:
-    """Whether a component has a state: an output that does not depend directly on any input."""
-    outputs = [v.name for v in comp.variables.values() if v.causality == "output"]
-    return any(not comp.inputs_affecting(o) for o in outputs)
-
-
 def detect_groups(ex: Execution) -> list[list[str]]:
     """Groups of dynamic components connected both ways (union of such pairs), in system order."""
-    links = {(c.src, c.dst) for c in ex.system.connections if c.src != c.dst}
-    dynamic = {n: _dynamic(ex.components[n]) for n in ex.names}
+    links = {(c.src, c.dst) for c in ex.connections if c.src != c.dst}
+    dynamic = {n: ex.is_dynamic(n) for n in ex.names}
     parent = {n: n for n in ex.names}
 
     def root(n):
@@ -183,10 +165,5 @@ def detect_groups(ex: Execution) -> list[list[str]]:
 def order_group(ex: Execution, members: list[str]) -> list[str]:
     """Step first the members whose outputs to the group depend directly on their inputs from it."""
     among = set(members)
-    first = [n for n in members if ex._feeds_directly(n, among)]
+    first = [n for n in members if ex.feeds_directly(n, among)]
     return first + [n for n in members if n not in first]
-
-
-def substeps_for(outer_step: float, inner_step: float) -> int:
-    """The number of inner steps of at most `inner_step` that tile `outer_step`."""
-    return max(1, math.ceil(outer_step / inner_step * (1.0 - 1e-12)))

@@ -17,9 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from .interface import FmuInterface, Variable, parse_bool, read_interface
 
 STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 
@@ -40,17 +42,6 @@ class ComponentError(RuntimeError):
         var = f" (variable {variable})" if variable else ""
         reason = "; ".join(m.strip() for m in self.messages) or "the FMU logged no reason"
         super().__init__(f"{component}: {function}{what}{where}{var}: {reason}")
-
-
-@dataclass(frozen=True)
-class Variable:
-    name: str
-    value_reference: int
-    type: str
-    causality: str
-    variability: str
-    unit: str | None
-    description: str | None
 
 
 _LIVE: "weakref.WeakSet[FmuComponent]" = weakref.WeakSet()
@@ -122,29 +113,20 @@ def release_pythonfmu_libraries() -> int:
 
 
 class FmuComponent:
-    """A loaded FMU: its modelDescription, its variables by name, and an fmpy instance."""
+    """A loaded FMU: its interface (modelDescription) and an fmpy instance."""
 
-    def __init__(self, name: str, fmu_path: Path):
+    def __init__(self, name: str, fmu_path: Path, interface: FmuInterface | None = None):
         self.name = name
         self.fmu_path = Path(fmu_path)
-        if not self.fmu_path.is_file():
-            raise ComponentError(name, "load", None, None, [f"FMU file {self.fmu_path} does not exist"])
-        try:
-            self.md = read_model_description(str(self.fmu_path), validate=False)
-        except Exception as exc:  # not a zip, no modelDescription.xml, bad XML
-            raise ComponentError(name, "load", None, None, [f"{self.fmu_path} is not a readable FMU: {exc}"]) from None
-        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise ComponentError(name, "load", None, None,
-                                 [f"{self.fmu_path.name} is not an FMI 2.0 co-simulation FMU"])
-        self.guid = self.md.guid
-        self.model_name = self.md.modelName
-        self.variables: dict[str, Variable] = {}
-        for v in self.md.modelVariables:
-            self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                              getattr(v, "unit", None) or (v.declaredType.unit if v.declaredType
-                                                                            is not None else None),
-                                              v.description)
-        self._feedthrough = self._read_feedthrough()
+        if interface is None:
+            try:
+                interface = read_interface(self.fmu_path)
+            except ValueError as exc:
+                raise ComponentError(name, "load", None, None, [str(exc)]) from None
+        self.interface = interface
+        self.guid = interface.guid
+        self.model_name = interface.model_name
+        self.variables: dict[str, Variable] = interface.variables
         self.unzip_dir: Path | None = None  # set when instantiated
         self.messages: deque[str] = deque(maxlen=20)
         self.warnings: list[str] = []
@@ -152,25 +134,13 @@ class FmuComponent:
         self._callbacks = None
 
     # ------------------------------------------------------------------ description
-    def _read_feedthrough(self) -> dict[str, set[str] | None]:
-        """Output name -> the inputs it depends on directly (None: all of them, FMI's default)."""
-        deps: dict[str, set[str] | None] = {}
-        for unknown in self.md.outputs:
-            if unknown.dependencies is None:
-                deps[unknown.variable.name] = None
-            else:
-                deps[unknown.variable.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
-        return deps
-
     def inputs_affecting(self, output: str) -> set[str]:
         """Inputs that `output` depends on within the same communication point."""
-        all_inputs = {n for n, v in self.variables.items() if v.causality == "input"}
-        deps = self._feedthrough.get(output, None)
-        return all_inputs if deps is None else deps & all_inputs
+        return self.interface.inputs_affecting(output)
 
     @property
     def has_feedthrough(self) -> bool:
-        return any(self.inputs_affecting(o) for o in self._feedthrough)
+        return self.interface.has_feedthrough
 
     def variable(self, name: str) -> Variable:
         try:
@@ -202,7 +172,7 @@ class FmuComponent:
         self._callbacks = cb
         _KEPT_CALLBACKS.append((cb, self._logger_ref))
         inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
-                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+                         modelIdentifier=self.interface.model_identifier, instanceName=self.name)
         try:
             inst.instantiate(callbacks=cb, loggingOn=False)
         except Exception as exc:
@@ -244,7 +214,7 @@ class FmuComponent:
                 elif var.type in ("Integer", "Enumeration"):
                     self._instance.setInteger([var.value_reference], [int(value)])
                 elif var.type == "Boolean":
-                    self._instance.setBoolean([var.value_reference], [_as_bool(value)])
+                    self._instance.setBoolean([var.value_reference], [parse_bool(value, name)])
                 elif var.type == "String":
                     self._instance.setString([var.value_reference], [str(value)])
             except (ValueError, TypeError) as exc:
@@ -261,16 +231,6 @@ class FmuComponent:
         buf.read(time)
         return buf.values()
 
-    def save_state(self):
-        self.messages.clear()
-        return self._instance.getFMUstate()
-
-    def restore_state(self, state, time: float | None = None) -> None:
-        self.call("setFMUstate", time, state)
-
-    def free_state(self, state) -> None:
-        self._instance.freeFMUstate(state)
-
     def terminate_and_free(self) -> None:
         if self._instance is None:
             return
@@ -284,11 +244,30 @@ class FmuComponent:
             pass
         self._instance = None
 
+    def native_entry_points(self) -> "NativeEntryPoints":
+        """The instance handle and the addresses of its fmi2DoStep/GetReal/SetReal, for a C loop that calls
+        them directly (engine.native); valid until the instance is freed."""
+        if self._instance is None:
+            raise RuntimeError(f"{self.name}: not instantiated")
+        return NativeEntryPoints(self._c, _address(self._do_step), _address(self._get_real), _address(self._set_real))
+
     def do_step(self, t: float, h: float) -> None:
         self.messages.clear()
         status = self._do_step(self._c, t, h, 1)
         if status > 1:
             self.check(status, "fmi2DoStep", t)
+
+
+@dataclass(frozen=True)
+class NativeEntryPoints:
+    component: int  # fmi2Component
+    do_step: int
+    get_real: int
+    set_real: int
+
+
+def _address(func) -> int:
+    return ctypes.cast(func, ctypes.c_void_p).value
 
 
 class Buffer:
@@ -341,6 +320,25 @@ class Buffer:
                 out[i] = vals[j] if kind != "Boolean" else bool(vals[j])
         return out
 
+    def real_view(self):
+        """A numpy view (no copy) of the values of a Real-only buffer, in `names` order."""
+        import numpy as np
+        if not self.real_only:
+            raise TypeError(f"{self.component.name}: buffer of {', '.join(self.names)} is not Real-only")
+        return np.ctypeslib.as_array(self.vals)
+
+    def address(self, name: str) -> int:
+        """Memory address of `name`'s value slot (a double for Real, an int otherwise)."""
+        vals, i = self.slot(name)
+        return ctypes.addressof(vals) + i * ctypes.sizeof(vals._type_)
+
+    def native_block(self) -> tuple[int, int, int]:
+        """(count, address of the value references, address of the values) of a Real-only buffer, for one
+        fmi2GetReal/fmi2SetReal call made from C."""
+        if not self.real_only:
+            raise TypeError(f"{self.component.name}: buffer of {', '.join(self.names)} is not Real-only")
+        return self.n, ctypes.addressof(self.vrs), ctypes.addressof(self.vals)
+
     def slot(self, name: str):
         """(value array, index) holding `name`, for wiring one buffer's slot to another's."""
         i = self.names.index(name)
@@ -352,14 +350,3 @@ class Buffer:
 
 def _kind(fmi_type: str) -> str:
     return "Integer" if fmi_type == "Enumeration" else fmi_type
-
-
-def _as_bool(value) -> bool:
-    if isinstance(value, str):
-        v = value.strip().lower()
-        if v in ("1", "true", "yes", "on"):
-            return True
-        if v in ("0", "false", "no", "off"):
-            return False
-        raise ValueError(f"{value!r} is not a Boolean (use true/false)")
-    return bool(value)

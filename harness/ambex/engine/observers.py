@@ -19,22 +19,19 @@ class Recorder:
     def __init__(self, ex: Execution):
         self.columns = ["time"]
         self.units = {"time": "s"}
-        self._copies = []  # (first column, numpy view of a buffer's recorded part) or (first column, buffer, k)
-        self._slots = []  # (ctypes value array, index) per recorded column, for the native executor
+        self._copies = []  # (first column, numpy view of a buffer's recorded part, None) or (first column, buffer, k)
+        self._addresses = []  # memory address per recorded column, for the native executor
         col = 1
-        for n in ex.names:
-            k = ex.n_recorded[n]
-            if not k:
-                continue
-            buf = ex.outputs[n]
-            for v in ex.record[n]:
-                self.columns.append(f"{n}.{v}")
-                self.units[f"{n}.{v}"] = ex.components[n].variable(v).unit or ""
-            if buf.real_only:
-                self._copies.append((col, np.ctypeslib.as_array(buf.vals)[:k], None))
-                self._slots += [(buf.vals, i) for i in range(k)]
+        for rec in ex.recorded():
+            k = len(rec.variables)
+            for v, unit in zip(rec.variables, rec.units):
+                self.columns.append(f"{rec.component}.{v}")
+                self.units[f"{rec.component}.{v}"] = unit
+            if rec.buffer.real_only:
+                self._copies.append((col, rec.buffer.real_view()[:k], None))
+                self._addresses += [rec.buffer.address(v) for v in rec.variables]
             else:
-                self._copies.append((col, buf, k))
+                self._copies.append((col, rec.buffer, k))
             col += k
         self.width = col
         self.chunks: list[np.ndarray] = []
@@ -68,9 +65,10 @@ class Recorder:
     def real_only(self) -> bool:
         return all(k is None for _, _, k in self._copies)
 
-    def slots(self) -> list[tuple[object, int]]:
-        """(ctypes value array, index) of every recorded column after time, for the native executor."""
-        return list(self._slots)
+    def addresses(self) -> list[int]:
+        """Memory address of every recorded column's value after time (Real-only records), for the native
+        executor, which copies them into rows itself."""
+        return list(self._addresses)
 
     def extend(self, rows: np.ndarray) -> None:
         """Append rows [time, values...] recorded elsewhere (the native executor)."""

@@ -16,6 +16,10 @@ from .observers import CsvWriter, Recorder, Results
 from .structure import SystemStructure
 
 
+# Steps the native loop runs between two returns to Python (Ctrl-C, progress, CSV rows): about 20 ms.
+NATIVE_CHUNK_STEPS = 20000
+
+
 class SimulationError(RuntimeError):
     """A run stopped early; `results` holds everything computed up to then (also written to disk)."""
 
@@ -190,12 +194,12 @@ def _native_loop(ex: Execution, algo, h: float, recorder: Recorder):
     from . import native
     if not native.can_run(ex, algo) or not recorder.real_only:
         return None
-    return native.NativeLoop(ex, algo, h, recorder.slots())
+    return native.NativeLoop(ex, algo, h, recorder.addresses())
 
 
 def _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_request) -> None:
     """Run in chunks of whole recorded rows, so that Ctrl-C, progress and CSV writing happen between them."""
-    chunk_steps = decimation * max(1, min(2048, 20000 // decimation))
+    chunk_steps = decimation * max(1, min(2048, NATIVE_CHUNK_STEPS // decimation))
     rows = np.empty((chunk_steps // decimation + 1, recorder.width))
     k = 0
     while k < n_steps:
@@ -210,8 +214,7 @@ def _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_req
         if status:
             name, function, variables, t_offset = meaning
             t = start + (k + done) * h + t_offset
-            comp = ex.components[name]
-            comp.check(status, function, t, variables)
+            ex.component(name).check(status, function, t, variables)
         k += n
 
 

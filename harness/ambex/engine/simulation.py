@@ -12,8 +12,8 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
-from .fmi import FmuComponent
-from .execution import check_fit
+from .fmi import ComponentError
+from .interface import FmuInterface, check_fit, parse_bool, read_interface
 from .run import run_system
 from .observers import Results
 from .structure import SystemStructure
@@ -31,9 +31,9 @@ class Simulation:
     def components(self) -> list[str]:
         return [c.name for c in self.system.components]
 
-    def describe(self, component: str) -> FmuComponent:
+    def describe(self, component: str) -> FmuInterface:
         """The component's FMU as read from its modelDescription (variables, units, ModelStructure)."""
-        return FmuComponent(component, self.system.component(component).fmu_path)
+        return _interface(component, self.system.component(component).fmu_path)
 
     def set(self, name: str, value) -> None:
         """Set a parameter for the next runs: set("Component.variable", value)."""
@@ -41,7 +41,9 @@ class Simulation:
         if not var:
             raise ValueError(f"{name!r}: expected Component.variable")
         desc = self.describe(comp)
-        v = desc.variable(var)
+        v = desc.variables.get(var)
+        if v is None:
+            raise KeyError(f"{comp} ({desc.path.name}) has no variable {var!r}")
         if v.causality not in ("parameter", "input"):
             raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
         self.system.component(comp).parameters[var] = _typed(v.type, value, name)
@@ -54,14 +56,13 @@ class Simulation:
         of that name; the others are dropped and returned (they belonged to the old model).
         """
         candidate = self.system.replace_component(component, Path(fmu_path))
-        comps = {c.name: FmuComponent(c.name, c.fmu_path) for c in candidate.components}
-        new = comps[component]
+        interfaces = {c.name: _interface(c.name, c.fmu_path) for c in candidate.components}
+        new = interfaces[component]
         params = candidate.component(component).parameters
-        dropped = [p for p in params if p not in new.variables or new.variables[p].causality not in ("parameter",
-                                                                                                     "input")]
+        dropped = [p for p in params if p not in new.variables or not new.variables[p].settable]
         for p in dropped:
             del params[p]
-        check_fit(candidate, comps, [component])
+        check_fit(candidate, interfaces, [component])
         self.system = candidate
         return dropped
 
@@ -82,6 +83,13 @@ def load_system(path: Path | str) -> Simulation:
     return Simulation(read_system(Path(path)))
 
 
+def _interface(name: str, fmu_path: Path) -> FmuInterface:
+    try:
+        return read_interface(fmu_path)
+    except ValueError as exc:
+        raise ComponentError(name, "load", None, None, [str(exc)]) from None
+
+
 def _typed(fmi_type: str, value, name: str):
     try:
         if fmi_type == "Real":
@@ -97,8 +105,7 @@ def _typed(fmi_type: str, value, name: str):
                 raise ValueError
             return int(value)
         if fmi_type == "Boolean":
-            from .fmi import _as_bool
-            return _as_bool(value)
+            return parse_bool(value, name)
         return str(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: {value!r} is not a valid {fmi_type}") from None

@@ -28,6 +28,22 @@ typedef struct {
     double step;             /* do step: step size */
 } Op;
 
+/* The layout of Op as this compiler laid it out: out[0] = sizeof(Op), then the offset of each field in
+ * declaration order. native.py compares it with its ctypes declaration before it runs anything, so that
+ * an edit on one side only is an error at load, not a wrong pointer at run time. Returns the count. */
+int ambex_op_layout(size_t *out, int capacity)
+{
+    const size_t layout[] = {
+        sizeof(Op), offsetof(Op, kind), offsetof(Op, n), offsetof(Op, fn), offsetof(Op, component),
+        offsetof(Op, vr), offsetof(Op, values), offsetof(Op, src), offsetof(Op, dst), offsetof(Op, src2),
+        offsetof(Op, t_offset), offsetof(Op, step)};
+    const int count = (int)(sizeof(layout) / sizeof(layout[0]));
+    int i;
+    for (i = 0; i < count && i < capacity; ++i)
+        out[i] = layout[i];
+    return count;
+}
+
 /* Run `n_steps` communication steps of length h from t0 + first_step*h.
  * After every `decimation`-th step a row [t, *record[0], ..., *record[n_record-1]] is appended to rows.
  * Returns 0 when done; else the failing FMI status, with *failed_op the op index and *steps_done the
