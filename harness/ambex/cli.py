@@ -12,6 +12,7 @@ examples:
   ambex run default --stop-time 0.2            run the shipped system (BearingPedestal + AmbActuator + BiasCurrent)
   ambex run build/fmus/ambex.ssp --set BiasCurrent.i_bias=0.5 --record BearingPedestal.a_y_p
   ambex run default --replace BiasCurrent=my_controller.fmu --algorithm gauss-seidel
+  ambex run default --replace BiasCurrent=ctrl.fmu --map i1=coil_top --map i2=coil_bot --map dx=x_meas --save-ssp my.ssp
   ambex diagnose out/results.csv --signal BearingPedestal.a_y_p --rpm 1800
 """
 
@@ -73,6 +74,11 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="set a parameter, e.g. BiasCurrent.i_bias=0 (repeatable)")
     p.add_argument("--replace", action="append", default=[], metavar="COMP=PATH.fmu",
                    help="use another FMU for a component, checked against its connections first (repeatable)")
+    p.add_argument("--map", action="append", default=[], metavar="NAME=NEW_NAME",
+                   help="with --replace: what the system calls NAME is the new FMU's NEW_NAME, e.g. i1=coil_top or "
+                        "dx=x_meas (repeatable; COMP.NAME=NEW_NAME when several components are replaced)")
+    p.add_argument("--save-ssp", type=Path, metavar="PATH.ssp",
+                   help="also write the system as changed by --replace/--map/--set as an SSP archive, before the run")
     p.add_argument("--record", action="append", default=None, metavar="COMP.VAR",
                    help="record only these variables (repeatable; COMP.* for all outputs of COMP; default: all outputs)")
     p.add_argument("--decimation", type=int, default=1, metavar="N", help="record every N-th step (default 1)")
@@ -90,19 +96,24 @@ def run_command(args) -> int:
 
     try:
         sim = load_system(args.system)
-        for item in args.replace:
-            comp, sep, path = item.partition("=")
-            if not sep:
-                raise ValueError(f"--replace {item!r}: expected COMP=PATH.fmu")
-            dropped = sim.replace(comp, path)
-            if dropped and not args.quiet:
-                print(f"ambex run: {comp}: {Path(path).name} has no {', '.join(dropped)}; "
-                      "the system's values for them are not used", file=sys.stderr)
+        replacements = [_pair(item, "--replace", "COMP=PATH.fmu") for item in args.replace]
+        mappings = _mappings(args.map, [comp for comp, _ in replacements])
+        for comp, path in replacements:
+            dropped = sim.replace(comp, path, mappings.get(comp))
+            if not args.quiet:
+                if dropped:
+                    print(f"ambex run: {comp}: {Path(path).name} has no {', '.join(dropped)}; "
+                          "the system's values for them are not used", file=sys.stderr)
+                for note in sim.notes:
+                    print(f"ambex run: {note}", file=sys.stderr)
         for item in args.set:
-            name, sep, value = item.partition("=")
-            if not sep:
-                raise ValueError(f"--set {item!r}: expected COMP.VAR=VALUE")
-            sim.set(name.strip(), value.strip())
+            name, value = _pair(item, "--set", "COMP.VAR=VALUE")
+            sim.set(name, value)
+        sim.check()
+        if args.save_ssp is not None:
+            sim.save_ssp(args.save_ssp)
+            if not args.quiet:
+                print(f"system: {args.save_ssp}")
     except (ValueError, KeyError, IncompatibleComponent, ComponentError, OSError) as exc:
         print(f"ambex run: {_text(exc)}", file=sys.stderr)
         return 2
@@ -127,6 +138,28 @@ def run_command(args) -> int:
               f"{len(res.data)} rows, wall {m['wall_time_s']:.2f} s (real-time factor {m['real_time_factor']:.2f})")
         print(f"results: {args.out / (args.name + '.csv')} (+ .json)")
     return 0
+
+
+def _pair(item: str, option: str, form: str) -> tuple[str, str]:
+    left, sep, right = item.partition("=")
+    if not sep or not left.strip() or not right.strip():
+        raise ValueError(f"{option} {item!r}: expected {form}")
+    return left.strip(), right.strip()
+
+
+def _mappings(items: list[str], replaced: list[str]) -> dict[str, dict[str, str]]:
+    """--map NAME=NEW or COMP.NAME=NEW, grouped by replaced component."""
+    out: dict[str, dict[str, str]] = {}
+    for item in items:
+        old, new = _pair(item, "--map", "NAME=NEW_NAME")
+        comp, dot, name = old.partition(".")
+        if not (dot and comp in replaced):  # a bare name (which may hold dots itself, as Modelica's do)
+            if len(replaced) != 1:
+                raise ValueError(f"--map {item!r}: say which replaced component it is for, COMP.{old}={new} "
+                                 f"(replaced: {', '.join(replaced) or 'none, --map needs --replace'})")
+            comp, name = replaced[0], old
+        out.setdefault(comp, {})[name] = new
+    return out
 
 
 def _text(exc: BaseException) -> str:

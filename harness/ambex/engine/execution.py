@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 from .fmi import Buffer, FmuComponent
 from .interface import IncompatibleComponent, check_fit
-from .structure import Connection, SystemStructure
+from .structure import Connection, SystemStructure, drop_unmatched_optional
 
 __all__ = ["Execution", "ExecutionProtocol", "Evaluation", "Record", "Route"]
 
@@ -79,6 +79,12 @@ class Route:
     dst_index: int
     src_buffer: Buffer
     dst_buffer: Buffer
+
+    def convert(self, value: float) -> float:
+        """The value the input receives for the output's `value`: factor * value + offset with the connection's
+        LinearTransformation (the native loop's OP_LINEAR computes the same expression), else `value`."""
+        t = self.connection.transformation
+        return value if t is None else t.factor * value + t.offset
 
     def source_address(self) -> int:
         """Memory address of the source value (for the native loop)."""
@@ -133,6 +139,11 @@ class Execution(ExecutionProtocol):
         self.components: dict[str, FmuComponent] = {}
         for comp_def in system.components:
             self.components[comp_def.name] = FmuComponent(comp_def.name, comp_def.fmu_path)
+        # Optional connections whose end an FMU lacks (a signal offered to a component that does not read it)
+        # are not wired; `dropped` lists them for the run's metadata.
+        system, self.dropped = drop_unmatched_optional(
+            system, {n: c.interface.variables for n, c in self.components.items()})
+        self.system = system
         check_fit(system, {n: c.interface for n, c in self.components.items()})
         self.names = [c.name for c in system.components]
         self.connections = list(system.connections)
@@ -304,7 +315,8 @@ class Execution(ExecutionProtocol):
         routes = self.routes[name]
         if routes:
             for r in routes:
-                r.dst_vals[r.dst_index] = r.src_vals[r.src_index]
+                v = r.src_vals[r.src_index]
+                r.dst_vals[r.dst_index] = v if r.connection.transformation is None else r.convert(v)
             self._inputs[name].write(t)
 
     def take(self, routes: list[Route]) -> list[float]:
@@ -316,7 +328,7 @@ class Execution(ExecutionProtocol):
         (a trapezoidal hold over the step just taken by the sources), or to the values now; then write."""
         for k, r in enumerate(routes):
             end = r.src_vals[r.src_index]
-            r.dst_vals[r.dst_index] = 0.5 * (start[k] + end) if mean else end
+            r.dst_vals[r.dst_index] = r.convert(0.5 * (start[k] + end) if mean else end)
         self._inputs[name].write(t)
 
     def read_outputs(self, name: str, t: float) -> None:

@@ -15,7 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+from .units import BASE_UNIT_KEYS, same_dimension, scale_between
+
 EXCHANGEABLE_TYPES = ("Real", "Integer", "Boolean")  # what connections route; String only as parameter
 SETTABLE_CAUSALITIES = ("parameter", "input")
 
@@ -152,9 +153,12 @@ def check_fit(system, interfaces: dict[str, FmuInterface], names: list[str] | No
                             f"{con.dst}.{con.dst_var}")
         elif _kind(sv.type) not in EXCHANGEABLE_TYPES:
             problems.append(f"{con}: variables of type {sv.type} cannot be exchanged")
-        elif sv.type == "Real" and (sv.unit or None) != (dv.unit or None):
-            problems.append(f"{con}: unit {sv.unit or 'none'!r} of {con.src}.{con.src_var} does not match unit "
-                            f"{dv.unit or 'none'!r} of {con.dst}.{con.dst_var}")
+        elif sv.type == "Real":
+            problem = _unit_problem(con, sv, dv, interfaces[con.src], interfaces[con.dst])
+            if problem:
+                problems.append(problem)
+        elif con.transformation is not None:
+            problems.append(f"{con}: a LinearTransformation needs Real variables, not {sv.type}")
     for comp_def in system.components:
         if comp_def.name not in names:
             continue
@@ -169,6 +173,36 @@ def check_fit(system, interfaces: dict[str, FmuInterface], names: list[str] | No
                                 f"{var.variability!r}: its value cannot be set")
     if problems:
         raise IncompatibleComponent("; ".join(problems))
+
+
+def unit_scale(con, interfaces: dict[str, FmuInterface]) -> float | None:
+    """The factor k that converts `con`'s output into the unit of its input (value_in = k value_out), when the
+    two units differ by a scale only (mA and A, mm and m, by their UnitDefinitions); None otherwise."""
+    sv = interfaces[con.src].variables.get(con.src_var)
+    dv = interfaces[con.dst].variables.get(con.dst_var)
+    if sv is None or dv is None or sv.type != "Real" or not (sv.unit and dv.unit) or sv.unit == dv.unit:
+        return None
+    return scale_between(interfaces[con.src].units.get(sv.unit), interfaces[con.dst].units.get(dv.unit))
+
+
+def _unit_problem(con, sv: Variable, dv: Variable, src: FmuInterface, dst: FmuInterface) -> str | None:
+    """What is wrong with the units of a Real connection: none if equal (or a transformation converts between
+    units of one dimension); a scale-only mismatch without a transformation is refused with the factor."""
+    su, du = sv.unit or None, dv.unit or None
+    if con.transformation is not None:
+        if su == du or same_dimension(src.units.get(su), dst.units.get(du)):
+            return None
+        return (f"{con}: unit {su or 'none'!r} of {con.src}.{con.src_var} and unit {du or 'none'!r} of "
+                f"{con.dst}.{con.dst_var} are of different dimensions; a LinearTransformation cannot join them")
+    if su == du:
+        return None
+    k = scale_between(src.units.get(su), dst.units.get(du)) if su and du else None
+    text = (f"{con}: unit {su or 'none'!r} of {con.src}.{con.src_var} does not match unit {du or 'none'!r} of "
+            f"{con.dst}.{con.dst_var}")
+    if k is not None:
+        text += (f"; they differ by a scale only: put an SSP LinearTransformation factor = {k!r} on the "
+                 "connection (Simulation.replace and ambex run --replace do so themselves)")
+    return text
 
 
 def _kind(fmi_type: str) -> str:

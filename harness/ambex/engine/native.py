@@ -23,7 +23,7 @@ from ambex_cache import cache_root
 
 from .execution import Execution, ExecutionProtocol
 
-OP_DO_STEP, OP_GET_REAL, OP_SET_REAL, OP_COPY, OP_MEAN = range(5)
+OP_DO_STEP, OP_GET_REAL, OP_SET_REAL, OP_COPY, OP_MEAN, OP_LINEAR, OP_MEAN_LINEAR = range(7)
 SOURCE = Path(__file__).with_name("native") / "executor.c"
 
 
@@ -33,7 +33,7 @@ class Op(ctypes.Structure):
     _fields_ = [("kind", ctypes.c_int), ("n", ctypes.c_int), ("fn", ctypes.c_void_p), ("component", ctypes.c_void_p),
                 ("vr", ctypes.c_void_p), ("values", ctypes.c_void_p), ("src", ctypes.c_void_p),
                 ("dst", ctypes.c_void_p), ("src2", ctypes.c_void_p), ("t_offset", ctypes.c_double),
-                ("step", ctypes.c_double)]
+                ("step", ctypes.c_double), ("factor", ctypes.c_double), ("offset", ctypes.c_double)]
 
 
 class UntracedCall(RuntimeError):
@@ -78,7 +78,8 @@ def library():
             target.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
                 out = Path(tmp) / target.name
-                proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(out), str(SOURCE)],
+                proc = subprocess.run([cc, "-O2", "-ffp-contract=off", "-shared", "-fPIC", "-o", str(out),
+                                       str(SOURCE)],
                                       capture_output=True, text=True)
                 if proc.returncode != 0:
                     raise RuntimeError(f"compiling {SOURCE.name} failed: {proc.stderr.strip()}")
@@ -153,15 +154,19 @@ class NativeLoop:
         # Per op: component, FMI function, variables, time of the call after the communication point.
         self.meaning: list[tuple[str, str, str | None, float]] = []
 
-        def copy(src: int, dst: int, name: str, what: str, t_call: float) -> None:
-            ops.append(Op(OP_COPY, 0, None, None, None, None, src, dst, None, 0.0, 0.0))
+        def copy(src: int, dst: int, name: str, what: str, t_call: float, route=None) -> None:
+            t = route.connection.transformation if route is not None else None
+            if t is None:
+                ops.append(Op(OP_COPY, 0, None, None, None, None, src, dst, None, 0.0, 0.0, 1.0, 0.0))
+            else:  # Route.convert's factor * value + offset
+                ops.append(Op(OP_LINEAR, 0, None, None, None, None, src, dst, None, 0.0, 0.0, t.factor, t.offset))
             self.meaning.append((name, what, None, t_call))
 
         def set_real(name: str, t_call: float) -> None:
             buf = ex.input_buffer(name)
             fmi = ex.component(name).native_entry_points()
             n, vr, values = buf.native_block()
-            ops.append(Op(OP_SET_REAL, n, fmi.set_real, fmi.component, vr, values, None, None, None, 0.0, 0.0))
+            ops.append(Op(OP_SET_REAL, n, fmi.set_real, fmi.component, vr, values, None, None, None, 0.0, 0.0, 1.0, 0.0))
             self.meaning.append((name, "fmi2SetReal", ", ".join(buf.names), t_call))
 
         for entry in tracer.trace:
@@ -173,16 +178,20 @@ class NativeLoop:
                 _, name, routes, slots, mean, t_call = entry
                 for r, slot in zip(routes, slots):
                     if mean:
-                        ops.append(Op(OP_MEAN, 0, None, None, None, None, scratch + slot * size,
-                                      r.destination_address(), r.source_address(), 0.0, 0.0))
+                        t = r.connection.transformation
+                        kind, factor, offset = (OP_MEAN, 1.0, 0.0) if t is None else (OP_MEAN_LINEAR, t.factor,
+                                                                                       t.offset)
+                        ops.append(Op(kind, 0, None, None, None, None, scratch + slot * size,
+                                      r.destination_address(), r.source_address(), 0.0, 0.0, factor, offset))
                         self.meaning.append((name, "hold", None, t_call))
                     else:
-                        copy(r.source_address(), r.destination_address(), name, "hold", t_call)
+                        copy(r.source_address(), r.destination_address(), name, "hold", t_call, r)
                 set_real(name, t_call)
             elif kind == "step":
                 _, name, t_call, step = entry
                 fmi = ex.component(name).native_entry_points()
-                ops.append(Op(OP_DO_STEP, 0, fmi.do_step, fmi.component, None, None, None, None, None, t_call, step))
+                ops.append(Op(OP_DO_STEP, 0, fmi.do_step, fmi.component, None, None, None, None, None, t_call, step, 1.0,
+                              0.0))
                 self.meaning.append((name, "fmi2DoStep", None, t_call))
             elif kind == "get":
                 _, name, t_call = entry
@@ -191,7 +200,7 @@ class NativeLoop:
                     continue
                 fmi = ex.component(name).native_entry_points()
                 n, vr, values = buf.native_block()
-                ops.append(Op(OP_GET_REAL, n, fmi.get_real, fmi.component, vr, values, None, None, None, 0.0, 0.0))
+                ops.append(Op(OP_GET_REAL, n, fmi.get_real, fmi.component, vr, values, None, None, None, 0.0, 0.0, 1.0, 0.0))
                 self.meaning.append((name, "fmi2GetReal", None, t_call))
             elif kind == "set":
                 _, name, t_call = entry
@@ -199,7 +208,7 @@ class NativeLoop:
                 if not routes:
                     continue
                 for r in routes:
-                    copy(r.source_address(), r.destination_address(), name, "route", t_call)
+                    copy(r.source_address(), r.destination_address(), name, "route", t_call, r)
                 set_real(name, t_call)
         self.ops = (Op * len(ops))(*ops)
         self.n_ops = len(ops)

@@ -119,7 +119,8 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         "components": {n: {"fmu": str(c.fmu_path), "model_name": c.model_name, "guid": c.guid}
                        for n, c in ex.components.items()},
         "parameters": {c.name: {**c.parameters, **(overrides or {}).get(c.name, {})} for c in system.components},
-        "connections": [str(c) for c in system.connections],
+        "connections": [str(c) + (f" ({c.transformation})" if c.transformation else "") for c in ex.connections],
+        "optional_connections_not_wired": [str(c) for c in ex.dropped],
         "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "completed": False,
     }

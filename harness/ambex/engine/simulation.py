@@ -10,13 +10,14 @@
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 from pathlib import Path
 
 from .fmi import ComponentError
-from .interface import FmuInterface, check_fit, parse_bool, read_interface
+from .interface import FmuInterface, IncompatibleComponent, check_fit, parse_bool, read_interface, unit_scale
 from .run import run_system
 from .observers import Results
-from .structure import SystemStructure
+from .structure import LinearTransformation, SystemStructure, drop_unmatched_optional
 
 
 class Simulation:
@@ -26,6 +27,8 @@ class Simulation:
         system.validate_names()
         # A copy: set() and replace() change this simulation only, not the structure it was made from.
         self.system = copy.deepcopy(system)
+        self.replaced: set[str] = set()  # components swapped here: their open inputs are refused (check)
+        self.notes: list[str] = []  # what the last replace() dropped or converted
 
     @property
     def components(self) -> list[str]:
@@ -48,29 +51,96 @@ class Simulation:
             raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
         self.system.component(comp).parameters[var] = _typed(v.type, value, name)
 
-    def replace(self, component: str, fmu_path: Path | str) -> list[str]:
+    def replace(self, component: str, fmu_path: Path | str, mapping: dict[str, str] | None = None) -> list[str]:
         """Use another FMU for `component`, keeping its connections; refused (IncompatibleComponent) if the
         FMU lacks a connected variable or has it with another causality, type or unit.
+
+        `mapping` renames what the system calls the component's variables to the new FMU's names
+        ({"i1": "coil_top", "dx": "x_meas"}); unmapped names stay. Optional connections (the sensor signals
+        a system offers) that the new FMU has no variable for are not wired. A unit that differs from the
+        other end's by a scale only (mA for A) gets an SSP LinearTransformation on the connection. What was
+        dropped or converted is listed in `notes`. An input of the new FMU that no connection drives must get
+        a value (set) before the run (see `check`).
 
         The system's parameter values for the old FMU carry over where the new one has a settable variable
         of that name; the others are dropped and returned (they belonged to the old model).
         """
-        candidate = self.system.replace_component(component, Path(fmu_path))
-        interfaces = {c.name: _interface(c.name, c.fmu_path) for c in candidate.components}
-        new = interfaces[component]
+        mapping = dict(mapping or {})
+        new = _interface(component, Path(fmu_path))
+        used = self.system.variables_of(component)  # KeyError for an unknown component
+        problems = []
+        for old_name, new_name in mapping.items():
+            if old_name not in used:
+                problems.append(f"--map {old_name}={new_name}: the system connects or sets no variable {old_name!r} "
+                                f"of {component} (it uses: {', '.join(sorted(used)) or 'none'})")
+            elif new_name not in new.variables:
+                problems.append(f"--map {old_name}={new_name}: {component} ({new.path.name}) has no variable "
+                                f"{new_name!r}")
+        if problems:
+            raise IncompatibleComponent("; ".join(problems))
+        candidate = self.system.replace_component(component, new.path, mapping)
+        interfaces = {c.name: (new if c.name == component else _interface(c.name, c.fmu_path))
+                      for c in candidate.components}
         params = candidate.component(component).parameters
         dropped = [p for p in params if p not in new.variables or not new.variables[p].settable]
         for p in dropped:
             del params[p]
-        check_fit(candidate, interfaces, [component])
+        notes = []
+        _, unwired = drop_unmatched_optional(candidate, {n: i.variables for n, i in interfaces.items()})
+        notes += [f"{component}: {new.path.name} has no {c.dst_var if c.dst == component else c.src_var!r}: "
+                  f"optional connection {c} not wired" for c in unwired]
+        connections = []
+        for con in candidate.connections:
+            k = unit_scale(con, interfaces) if component in (con.src, con.dst) and con not in unwired else None
+            if k is not None and con.transformation is None:
+                con = replace(con, transformation=LinearTransformation(k))
+                notes.append(f"{con}: units {interfaces[con.src].variables[con.src_var].unit} -> "
+                             f"{interfaces[con.dst].variables[con.dst_var].unit} converted by an SSP "
+                             f"LinearTransformation, factor {k!r}")
+            connections.append(con)
+        candidate = replace(candidate, connections=connections)
+        resolved, _ = drop_unmatched_optional(candidate, {n: i.variables for n, i in interfaces.items()})
+        check_fit(resolved, interfaces, [component])
         self.system = candidate
+        self.replaced.add(component)
+        self.notes = notes
         return dropped
+
+    def open_inputs(self, components=None) -> list[str]:
+        """Inputs (Component.variable) of `components` (default: those replaced in this Simulation) that no
+        connection drives and that have no value: they would stay at their start values unnoticed."""
+        resolved, _ = drop_unmatched_optional(self.system, {c.name: self.describe(c.name).variables
+                                                            for c in self.system.components})
+        out = []
+        for name in (self.replaced if components is None else components):
+            driven = {c.dst_var for c in resolved.connections if c.dst == name}
+            given = set(self.system.component(name).parameters)
+            out += [f"{name}.{v}" for v in self.describe(name).names("input") if v not in driven and v not in given]
+        return out
+
+    def check(self) -> None:
+        """Refuse (IncompatibleComponent) a replaced component's input that nothing drives and nothing sets."""
+        open_ = self.open_inputs()
+        if open_:
+            raise IncompatibleComponent(
+                "; ".join(f"{v}: input is driven by no connection and has no value (map a signal the system "
+                          f"offers to it, --map SIGNAL={v.partition('.')[2]}, or give it one, --set {v}=VALUE)"
+                          for v in open_))
+
+    def save_ssp(self, path: Path | str) -> Path:
+        """Write the system as it is now (swapped FMUs, mappings, unit conversions, values) as an SSP 1.0
+        archive that ambex and other SSP tools open; returns the path."""
+        from .ssp import write_ssp
+        self.check()
+        return write_ssp(self.system, Path(path))
 
     def run(self, *, stop_time: float | None = None, step_size: float | None = None, start_time: float | None = None,
             algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,
             out_dir: Path | str | None = None, run_name: str = "results", progress: bool = False,
             overrides: dict[str, dict] | None = None) -> Results:
-        """Run the system; see ambex.master.run_system."""
+        """Run the system; see ambex.master.run_system. Refused before t = 0 if a replaced component has an
+        open input (see `check`)."""
+        self.check()
         return run_system(self.system, stop_time=stop_time, step_size=step_size, start_time=start_time,
                           algorithm=algorithm, record=record, decimation=decimation,
                           out_dir=Path(out_dir) if out_dir is not None else None, run_name=run_name,

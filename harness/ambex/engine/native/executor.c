@@ -12,7 +12,8 @@ typedef int (*do_step_fn)(void *c, double t, double h, int no_set_prior);
 typedef int (*get_real_fn)(void *c, const unsigned int *vr, size_t n, double *values);
 typedef int (*set_real_fn)(void *c, const unsigned int *vr, size_t n, const double *values);
 
-enum { OP_DO_STEP = 0, OP_GET_REAL = 1, OP_SET_REAL = 2, OP_COPY = 3, OP_MEAN = 4 };
+enum { OP_DO_STEP = 0, OP_GET_REAL = 1, OP_SET_REAL = 2, OP_COPY = 3, OP_MEAN = 4, OP_LINEAR = 5,
+       OP_MEAN_LINEAR = 6 };
 
 typedef struct {
     int kind;
@@ -26,6 +27,8 @@ typedef struct {
     const double *src2;      /* mean: second source slot (dst = (src + src2) / 2) */
     double t_offset;         /* do step: start time relative to the communication point */
     double step;             /* do step: step size */
+    double factor;           /* linear, mean linear: dst = factor * value + offset (an SSP LinearTransformation; */
+    double offset;           /* compiled without fused multiply-add, so it rounds as Route.convert in Python) */
 } Op;
 
 /* The layout of Op as this compiler laid it out: out[0] = sizeof(Op), then the offset of each field in
@@ -36,7 +39,7 @@ int ambex_op_layout(size_t *out, int capacity)
     const size_t layout[] = {
         sizeof(Op), offsetof(Op, kind), offsetof(Op, n), offsetof(Op, fn), offsetof(Op, component),
         offsetof(Op, vr), offsetof(Op, values), offsetof(Op, src), offsetof(Op, dst), offsetof(Op, src2),
-        offsetof(Op, t_offset), offsetof(Op, step)};
+        offsetof(Op, t_offset), offsetof(Op, step), offsetof(Op, factor), offsetof(Op, offset)};
     const int count = (int)(sizeof(layout) / sizeof(layout[0]));
     int i;
     for (i = 0; i < count && i < capacity; ++i)
@@ -75,6 +78,14 @@ int ambex_run(const Op *ops, int n_ops, long first_step, long n_steps, double t0
                 break;
             case OP_MEAN:
                 *op->dst = 0.5 * (*op->src + *op->src2);
+                status = 0;
+                break;
+            case OP_LINEAR:
+                *op->dst = op->factor * *op->src + op->offset;
+                status = 0;
+                break;
+            case OP_MEAN_LINEAR:
+                *op->dst = op->factor * (0.5 * (*op->src + *op->src2)) + op->offset;
                 status = 0;
                 break;
             default:
