@@ -115,11 +115,10 @@ def test_pd_setpoint_step_settles_as_the_linearised_model_predicts(ssp, fmu_path
 
 def test_pd_holds_the_setpoint_while_the_dented_bearing_turns_and_respects_the_limit(ssp, fmu_paths):
     """1800 rpm, l = 0.2 mm: after the settling time the mean rotor position is the set-point (the integral part
-    removes the offset; the balls' varying compliance makes it vibrate around it). With a current limit that
-    the step's first control current exceeds, the coil currents stop exactly at it."""
-    limit = 1.05  # A: ic within +-0.05 A, while kp * step alone asks for 0.1 A
-    sim = _with(ssp, fmu_paths["PdController"], BiasCurrent__x_ref=STEP, BiasCurrent__t_ref=T_REF,
-                BiasCurrent__i_max=limit, **{f"BiasCurrent__{k}": v for k, v in PID.items()})
+    removes the offset; the dent's impacts and the balls' varying compliance make it vibrate around it). With a
+    current limit below what the loop asks for, the coil currents stop exactly at it and keep i1 + i2 = 2 i0."""
+    gains = {f"BiasCurrent__{k}": v for k, v in PID.items()}
+    sim = _with(ssp, fmu_paths["PdController"], BiasCurrent__x_ref=STEP, BiasCurrent__t_ref=T_REF, **gains)
     res = sim.run(stop_time=T_REF + 0.06, record=["BearingPedestal.dx_sp", "BiasCurrent.i1", "BiasCurrent.i2"])
     settled = res.window(T_REF + 0.03, T_REF + 0.06)["BearingPedestal.dx_sp"]
     before = res.window(T_REF - 0.005, T_REF - H)["BearingPedestal.dx_sp"]
@@ -128,8 +127,15 @@ def test_pd_holds_the_setpoint_while_the_dented_bearing_turns_and_respects_the_l
     assert abs(np.mean(settled) - STEP) < 0.02 * STEP
     assert abs(np.mean(before)) < 0.05 * STEP
     i1, i2 = res["BiasCurrent.i1"], res["BiasCurrent.i2"]
+    assert np.all((0 <= i1) & (i1 <= 2.0) & (0 <= i2) & (i2 <= 2.0))
+
+    limit = 1.05  # A: ic within +-0.05 A, while kp * step alone asks for 0.1 A
+    sim.set("BiasCurrent.i_max", limit)
+    res = sim.run(stop_time=T_REF + 0.02, record=["BiasCurrent.i1", "BiasCurrent.i2"])
+    i1, i2 = res["BiasCurrent.i1"], res["BiasCurrent.i2"]
     assert np.max(i1) <= limit and np.max(i2) <= limit and np.min(i1) >= 0 and np.min(i2) >= 0
     assert max(np.max(i1), np.max(i2)) == limit  # the limit was reached, and held
+    np.testing.assert_allclose(i1 + i2, 2.0, rtol=1e-15)
 
 
 # ------------------------------------------------------------------------------------------ exciter
