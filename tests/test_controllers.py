@@ -162,3 +162,37 @@ def test_exciter_makes_the_commanded_force_and_eq22_holds_at_every_step(ssp, fmu
     np.testing.assert_allclose(res["AmbActuator.F_MY"], -(f1 + f2) * C2, rtol=1e-12)
     np.testing.assert_allclose(res["AmbActuator.F_MX"], -(f1 - f2) * S2, rtol=0, atol=1e-12 * mean)
     assert np.ptp(res["AmbActuator.gap1"]) > 1e-7  # the gap moves, so the currents had to follow it
+
+
+# ------------------------------------------------------------------------------------------ the FMUs themselves
+@pytest.mark.parametrize("name", ["PdController", "AmbExciter"])
+def test_controller_fmus_validate(fmu_paths, name):
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(fmu_paths[name])) == []
+
+
+@pytest.mark.parametrize("name, values, variable", [
+    ("PdController", {"i0": 1.5, "i_max": 1.2}, r"i0 = 1\.5 A is outside its allowed range: <= i_max = 1\.2 A"),
+    ("AmbExciter", {"F_amp": 70.0, "F_mean": 60.0}, r"F_amp = 70\.0 N is outside its allowed range: <= F_mean"),
+])
+def test_controller_parameters_that_do_not_fit_are_errors_naming_them(fmu_paths, open_fmu, name, values, variable):
+    import re
+
+    from conftest import FMI2_ERROR, FMICallException
+    inst = open_fmu(fmu_paths[name], initialize=False)
+    inst.setup()
+    inst.enter_init()
+    inst.set(**values)
+    with pytest.raises(FMICallException) as exc:
+        inst.exit_init()
+    assert exc.value.status == FMI2_ERROR
+    assert any(re.search(variable, m) for m in inst.log.errors()), inst.log.messages
+
+
+def test_pd_current_law_is_the_differential_scheme_with_the_limit_on_the_control_current():
+    from ambex_model.control import differential_currents, pd_control_current
+    ic = pd_control_current(2e-6, -1e-3, 1e-6, 1e5, 60.0)  # 1e5 * 1e-6 + 60 * (-1e-3) = 0.04 A
+    assert ic == pytest.approx(0.04, rel=1e-12)
+    assert differential_currents(1.0, ic, 2.0) == pytest.approx((1.04, 0.96, 0.04), rel=1e-12)
+    assert differential_currents(1.0, 5.0, 1.3) == pytest.approx((1.3, 0.7, 0.3), rel=1e-12)  # room 0.3 A above
+    assert differential_currents(0.4, -5.0, 2.0) == pytest.approx((0.0, 0.8, -0.4), abs=1e-15)  # no negative coil
