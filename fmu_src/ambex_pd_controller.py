@@ -20,8 +20,8 @@ class PdController(Fmi2Slave):
         super().__init__(**kwargs)
         P = self.parameter
         P("i0", 1.0, "Bias current of both coils (the paper's 1 A)", "A", tunable=True, min=0.0)
-        P("kp", 2.0e4, "Proportional gain: control current per metre of position error", "A/m", tunable=True)
-        P("kd", 40.0, "Derivative gain: control current per metre per second of rotor velocity", "A.s/m",
+        P("kp", 1.0e5, "Proportional gain: control current per metre of position error", "A/m", tunable=True)
+        P("kd", 60.0, "Derivative gain: control current per metre per second of rotor velocity", "A.s/m",
           tunable=True)
         P("ki", 0.0, "Integral gain (0: a pure PD controller)", "A/(m.s)", tunable=True)
         P("x_ref", 0.0, "Set-point of the horizontal rotor-stator displacement from t_ref on", "m",

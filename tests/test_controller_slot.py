@@ -182,3 +182,19 @@ def test_the_saved_system_opens_in_libcosim_which_applies_the_transformations(ss
         x = ours[f"{c}.{v}"]  # equal to rounding (libcosim may round factor * value + offset its own way)
         np.testing.assert_allclose(lc[f"{c}.{v}"], x, rtol=1e-12, atol=1e-12 * np.max(np.abs(x)))
     assert np.ptp(lc["AmbActuator.i1"]) > 1e-3  # the controller acted, through currents converted from mA
+
+
+def test_ambex_connect_writes_the_mapped_system_without_running_it(ssp, controllers, tmp_path, capsys):
+    saved = tmp_path / "partner.ssp"
+    assert ambex(["connect", str(ssp), "--replace", f"BiasCurrent={controllers['partner']}", *MAP, "-o", str(saved),
+                  "--quiet"]) == 0
+    code, direct = _run(ssp, tmp_path / "direct", "--replace", f"BiasCurrent={controllers['partner']}", *MAP)
+    code, reread = _run(saved, tmp_path / "reread")
+    assert code == 0
+    for column in PLANT + ["BiasCurrent.coil_top"]:
+        np.testing.assert_array_equal(reread[column], direct[column])
+    capsys.readouterr()
+    assert ambex(["connect", str(ssp), "--replace", f"BiasCurrent={controllers['partner']}", *MAP[:-2], "-o",
+                  str(tmp_path / "open.ssp")]) == 2  # nothing drives v_meas: refused, nothing written
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "BiasCurrent.v_meas" in err[-1] and not (tmp_path / "open.ssp").exists()

@@ -13,6 +13,7 @@ examples:
   ambex run build/fmus/ambex.ssp --set BiasCurrent.i_bias=0.5 --record BearingPedestal.a_y_p
   ambex run default --replace BiasCurrent=my_controller.fmu --algorithm gauss-seidel
   ambex run default --replace BiasCurrent=ctrl.fmu --map i1=coil_top --map i2=coil_bot --map dx=x_meas --save-ssp my.ssp
+  ambex connect default --replace BiasCurrent=build/fmus/PdController.fmu --set BiasCurrent.kp=2e5 -o pd.ssp
   ambex diagnose out/results.csv --signal BearingPedestal.a_y_p --rpm 1800
 """
 
@@ -37,6 +38,14 @@ def main(argv: list[str] | None = None) -> int:
                                    "DefaultExperiment (the shipped system: 0 to 1.2 s, H = 5e-5 s).")
     add_run_arguments(p)
     p.set_defaults(handler=run_command)
+
+    p = sub.add_parser("connect", help="swap components, map names, set values and write the result as an .ssp",
+                       description="Write a system changed by --replace/--map/--set as an SSP 1.0 archive (the FMUs "
+                                   "inside), checked as ambex run checks it, without running it.")
+    add_edit_arguments(p)
+    p.add_argument("--out", "-o", type=Path, required=True, metavar="PATH.ssp", help="the SSP archive to write")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(handler=connect_command)
 
     p = sub.add_parser("paper", help="reproduce the paper's Fig. 5: with and without AMB force (the main job)",
                        description="Run the default system at 1800 rpm, l = 0.2 mm, 1.2 s with bias current 1 A and "
@@ -63,13 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    from .engine.algorithms import ALGORITHMS
+def add_edit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("system", help="an .ssp archive, an .ssd file next to its FMUs, or 'default'")
-    p.add_argument("--stop-time", type=float, metavar="T", help="stop time [s]")
-    p.add_argument("--start-time", type=float, metavar="T0", help="start time [s]")
-    p.add_argument("--step", type=float, metavar="H", help="communication step size [s]")
-    p.add_argument("--algorithm", default="jacobi", choices=sorted(ALGORITHMS), help="master algorithm (default: jacobi)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="set a parameter, e.g. BiasCurrent.i_bias=0 (repeatable)")
     p.add_argument("--replace", action="append", default=[], metavar="COMP=PATH.fmu",
@@ -77,6 +81,15 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map", action="append", default=[], metavar="NAME=NEW_NAME",
                    help="with --replace: what the system calls NAME is the new FMU's NEW_NAME, e.g. i1=coil_top or "
                         "dx=x_meas (repeatable; COMP.NAME=NEW_NAME when several components are replaced)")
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    from .engine.algorithms import ALGORITHMS
+    add_edit_arguments(p)
+    p.add_argument("--stop-time", type=float, metavar="T", help="stop time [s]")
+    p.add_argument("--start-time", type=float, metavar="T0", help="start time [s]")
+    p.add_argument("--step", type=float, metavar="H", help="communication step size [s]")
+    p.add_argument("--algorithm", default="jacobi", choices=sorted(ALGORITHMS), help="master algorithm (default: jacobi)")
     p.add_argument("--save-ssp", type=Path, metavar="PATH.ssp",
                    help="also write the system as changed by --replace/--map/--set as an SSP archive, before the run")
     p.add_argument("--record", action="append", default=None, metavar="COMP.VAR",
@@ -88,32 +101,61 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
-def run_command(args) -> int:
+def _edited(args, prog: str):
+    """The system of `args` with its --replace/--map/--set applied and checked (open inputs refused)."""
     from . import load_system
+
+    sim = load_system(args.system)
+    replacements = [_pair(item, "--replace", "COMP=PATH.fmu") for item in args.replace]
+    mappings = _mappings(args.map, [comp for comp, _ in replacements])
+    for comp, path in replacements:
+        dropped = sim.replace(comp, path, mappings.get(comp))
+        if not args.quiet:
+            if dropped:
+                print(f"{prog}: {comp}: {Path(path).name} has no {', '.join(dropped)}; "
+                      "the system's values for them are not used", file=sys.stderr)
+            for note in sim.notes:
+                print(f"{prog}: {note}", file=sys.stderr)
+    for item in args.set:
+        name, value = _pair(item, "--set", "COMP.VAR=VALUE")
+        sim.set(name, value)
+    sim.check()
+    return sim
+
+
+def _save_ssp(sim, path: Path, prog: str, quiet: bool) -> Path:
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:  # one line each, as the rest of the CLI's notes
+        warnings.simplefilter("always")
+        path = sim.save_ssp(path)
+    if not quiet:
+        for w in caught:
+            print(f"{prog}: note: {w.message}", file=sys.stderr)
+        print(f"system: {path}")
+    return path
+
+
+def connect_command(args) -> int:
+    from .engine.fmi import ComponentError
+
+    try:
+        _save_ssp(_edited(args, "ambex connect"), args.out, "ambex connect", args.quiet)
+    except (ValueError, KeyError, ComponentError, OSError) as exc:
+        print(f"ambex connect: {_text(exc)}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run_command(args) -> int:
     from .engine.fmi import ComponentError
     from .engine.interface import IncompatibleComponent
     from .engine.run import SimulationError
 
     try:
-        sim = load_system(args.system)
-        replacements = [_pair(item, "--replace", "COMP=PATH.fmu") for item in args.replace]
-        mappings = _mappings(args.map, [comp for comp, _ in replacements])
-        for comp, path in replacements:
-            dropped = sim.replace(comp, path, mappings.get(comp))
-            if not args.quiet:
-                if dropped:
-                    print(f"ambex run: {comp}: {Path(path).name} has no {', '.join(dropped)}; "
-                          "the system's values for them are not used", file=sys.stderr)
-                for note in sim.notes:
-                    print(f"ambex run: {note}", file=sys.stderr)
-        for item in args.set:
-            name, value = _pair(item, "--set", "COMP.VAR=VALUE")
-            sim.set(name, value)
-        sim.check()
+        sim = _edited(args, "ambex run")
         if args.save_ssp is not None:
-            sim.save_ssp(args.save_ssp)
-            if not args.quiet:
-                print(f"system: {args.save_ssp}")
+            _save_ssp(sim, args.save_ssp, "ambex run", args.quiet)
     except (ValueError, KeyError, IncompatibleComponent, ComponentError, OSError) as exc:
         print(f"ambex run: {_text(exc)}", file=sys.stderr)
         return 2
