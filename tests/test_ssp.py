@@ -393,7 +393,8 @@ def test_bad_references(fmus, tmp_path):
         read_system(bad_ssv)
 
     system = _default_system(fmus)
-    with pytest.raises(ValueError, match=r"BearingPedestal\.dz_sp -> AmbActuator\.dx.*no variable 'dz_sp'"):
+    with pytest.raises(ValueError, match=r"has no variable 'dz_sp', which connection "
+                                         r"BearingPedestal\.dz_sp -> AmbActuator\.dx needs"):
         write_ssp(SystemStructure("s", system.components,
                                   [Connection("BearingPedestal", "dz_sp", "AmbActuator", "dx")]),
                   tmp_path / "bad.ssp")
@@ -401,7 +402,7 @@ def test_bad_references(fmus, tmp_path):
         write_ssp(SystemStructure("s", system.components,
                                   [Connection("BearingPedestal", "dx_sp", "AmbActuatr", "dx")]),
                   tmp_path / "bad.ssp")
-    with pytest.raises(ValueError, match=r"component 'AmbActuator': parameter 'kk' is not a variable"):
+    with pytest.raises(ValueError, match=r"AmbActuator \(AmbActuator.fmu\): has no variable 'kk' to take"):
         write_ssp(SystemStructure("s", [Component("AmbActuator", fmus["AmbActuator"], {"kk": 1.0})], []),
                   tmp_path / "bad.ssp")
     with pytest.raises(ValueError, match=r"parameter 'mode': FMU variable is Integer, got 1.5"):

@@ -47,6 +47,7 @@ from typing import Any
 
 from lxml import etree
 
+from .interface import BASE_UNIT_KEYS, FmuInterface, check_fit, parse_bool, read_interface
 from .structure import Component, Connection, DefaultExperiment, SystemStructure
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -88,48 +89,10 @@ _SI: dict[str, dict[str, float]] = {
     "T": {"kg": 1, "s": -2, "A": -1}, "Wb": {"kg": 1, "m": 2, "s": -2, "A": -1},
     "kg.m2": {"kg": 1, "m": 2},
 }
-_BASE_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
-
-
-# ============================================================ FMU interface
-@dataclass(frozen=True)
-class _Var:
-    name: str
-    type: str          # Real / Integer / Boolean / String / Enumeration
-    causality: str
-    variability: str | None
-    unit: str | None
-
-
-@dataclass
-class _FmuInfo:
-    variables: dict[str, _Var]
-    units: dict[str, dict[str, float]]   # unit name -> base unit attrs (from UnitDefinitions)
-
-
-def _fmu_info(fmu_path: Path) -> _FmuInfo:
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu_path), validate=False)
-    variables = {}
-    for v in md.modelVariables:
-        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-        variables[v.name] = _Var(v.name, v.type, v.causality or "local", v.variability, unit)
-    units: dict[str, dict[str, float]] = {}
-    for u in md.unitDefinitions or []:
-        if u.baseUnit is not None:
-            b = u.baseUnit
-            d = {k: getattr(b, k) for k in _BASE_KEYS if getattr(b, k)}
-            if b.factor != 1.0:
-                d["factor"] = b.factor
-            if b.offset != 0.0:
-                d["offset"] = b.offset
-            units[u.name] = d
-    return _FmuInfo(variables, units)
 
 
 # ================================================================== writing
@@ -201,30 +164,15 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
     """
     system.validate_names()
     sources = sources or _resource_names(system)
-    infos: dict[str, _FmuInfo] = {}
+    infos: dict[str, FmuInterface] = {}
     for c in system.components:
         if check_fmus or Path(c.fmu_path).is_file():
             if not Path(c.fmu_path).is_file():
                 raise ValueError(f"component {c.name!r}: FMU file not found: {c.fmu_path}")
-            infos[c.name] = _fmu_info(Path(c.fmu_path))
-
-    # --- check connections against the FMU interfaces
-    for con in system.connections:
-        if con.src in infos and con.dst in infos:
-            sv = infos[con.src].variables.get(con.src_var)
-            dv = infos[con.dst].variables.get(con.dst_var)
-            if sv is None:
-                raise ValueError(f"connection {con}: {con.src!r} has no variable {con.src_var!r}")
-            if dv is None:
-                raise ValueError(f"connection {con}: {con.dst!r} has no variable {con.dst_var!r}")
-            if sv.causality != "output":
-                raise ValueError(f"connection {con}: {con.src}.{con.src_var} has causality "
-                                 f"{sv.causality!r}, expected 'output'")
-            if dv.causality != "input":
-                raise ValueError(f"connection {con}: {con.dst}.{con.dst_var} has causality "
-                                 f"{dv.causality!r}, expected 'input'")
-            if sv.type != dv.type:
-                raise ValueError(f"connection {con}: type mismatch {sv.type} -> {dv.type}")
+            infos[c.name] = _interface(c)
+    # Connections and parameters against the FMU interfaces (of the FMUs at hand, without check_fmus).
+    check_fit(SystemStructure(system.name, [c for c in system.components if c.name in infos],
+                              [con for con in system.connections if con.src in infos and con.dst in infos]), infos)
 
     root = etree.Element(_q(SSD_NS, "SystemStructureDescription"), nsmap=NSMAP)
     root.set("version", "1.0")
@@ -287,17 +235,7 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
                                     name=f"{c.name}")
             params = etree.SubElement(pset, _q(SSV_NS, "Parameters"))
             for pname, value in c.parameters.items():
-                fmi_type = None
-                if info is not None:
-                    var = info.variables.get(pname)
-                    if var is None:
-                        raise ValueError(f"component {c.name!r}: parameter {pname!r} is not a "
-                                         f"variable of {Path(c.fmu_path).name}")
-                    if var.causality not in ("parameter", "input") or var.variability == "constant":
-                        raise ValueError(f"component {c.name!r}: variable {pname!r} has causality "
-                                         f"{var.causality!r}/variability {var.variability!r} and "
-                                         "cannot be given a value")
-                    fmi_type = var.type
+                fmi_type = info.variables[pname].type if info is not None else None  # checked by check_fit
                 tag, text = _typed_value(c.name, pname, value, fmi_type)
                 p_el = etree.SubElement(params, _q(SSV_NS, "Parameter"), name=pname)
                 etree.SubElement(p_el, _q(SSV_NS, tag), value=text)
@@ -314,7 +252,7 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
         for uname, base in units_needed.items():
             u = etree.SubElement(units_el, _q(SSC_NS, "Unit"), name=uname)
             bu = etree.SubElement(u, _q(SSC_NS, "BaseUnit"))
-            for k in _BASE_KEYS:
+            for k in BASE_UNIT_KEYS:
                 if base.get(k):
                     bu.set(k, str(int(base[k])))
             if base.get("factor", 1.0) != 1.0:
@@ -450,15 +388,6 @@ def extract_ssp(ssp_path: Path | str, dest: Path | str | None = None) -> Path:
     return root
 
 
-def _parse_bool(text: str, where: str) -> bool:
-    t = text.strip().lower()
-    if t in ("true", "1"):
-        return True
-    if t in ("false", "0"):
-        return False
-    raise ValueError(f"{where}: invalid Boolean value {text!r}")
-
-
 def _source_path(base: Path, source: str) -> Path:
     if source.startswith("file:"):
         return Path(urllib.request.url2pathname(urllib.parse.urlparse(source).path))
@@ -489,7 +418,7 @@ def _read_parameter_set(pset: etree._Element, where: str, prefix: str = "") -> d
         elif kind in ("Integer", "Enumeration"):
             value = int(text)
         elif kind == "Boolean":
-            value = _parse_bool(text, pw)
+            value = parse_bool(text, pw)
         elif kind == "String":
             value = text
         else:
@@ -648,21 +577,13 @@ def _read_experiment(de: etree._Element | None) -> DefaultExperiment:
                              step if step is not None else osp_step)
 
 
+def _interface(c: Component) -> FmuInterface:
+    try:
+        return read_interface(c.fmu_path)
+    except ValueError as e:
+        raise ValueError(f"component {c.name!r}: cannot read FMU {c.fmu_path}: {e}") from None
+
+
 def _check_against_fmus(system: SystemStructure) -> None:
-    infos = {}
-    for c in system.components:
-        try:
-            infos[c.name] = _fmu_info(c.fmu_path)
-        except Exception as e:
-            raise ValueError(f"component {c.name!r}: cannot read FMU {c.fmu_path}: {e}") from e
-    for con in system.connections:
-        for comp, var in ((con.src, con.src_var), (con.dst, con.dst_var)):
-            if var not in infos[comp].variables:
-                raise ValueError(f"connection {con}: FMU of {comp!r} "
-                                 f"({Path(system.component(comp).fmu_path).name}) has no "
-                                 f"variable {var!r}")
-    for c in system.components:
-        for p in c.parameters:
-            if p not in infos[c.name].variables:
-                raise ValueError(f"component {c.name!r}: parameter {p!r} is not a variable of "
-                                 f"{Path(c.fmu_path).name}")
+    """The system read from an SSD against its FMUs, by the same rules as before a run (check_fit)."""
+    check_fit(system, {c.name: _interface(c) for c in system.components})
