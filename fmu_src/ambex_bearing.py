@@ -21,7 +21,6 @@ from ambex_model.parameters import PLANT_DEFAULTS as D0, plant_from_named
 # The plant parameters this FMU owns; the pedestal's (m_p, K_p, c_p) belong to the Pedestal FMU.
 OWN = ("n_balls", "R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "c_s", "g", "dent_length", "dent_phase",
        "shaft_speed", "F_u")
-MOTION = ("x_p", "y_p", "v_x_p", "v_y_p")
 
 
 class Bearing(Fmi2Slave):

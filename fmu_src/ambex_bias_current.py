@@ -3,6 +3,7 @@
 Users replace it with their own controller FMU; its outputs are what AmbActuator.fmu takes as inputs.
 """
 from ambex_fmukit import Fmi2Slave
+from ambex_model.amb import bias_current
 
 
 class BiasCurrent(Fmi2Slave):
@@ -17,7 +18,7 @@ class BiasCurrent(Fmi2Slave):
         self.output("i2", "Coil current of magnet 2", "A", getter=self._current, variability="discrete")
 
     def _current(self):
-        return self.i_bias if (self.enabled and self.time >= self.t_on) else 0.0
+        return bias_current(self.time, self.i_bias, self.t_on, self.enabled)
 
     def step(self, t, step_size):
         pass

@@ -40,3 +40,14 @@ def amb_forces(dx_m: float, dy_m: float, i1_a: float, i2_a: float, nominal_gap_m
     s = math.sin(2.0 * beta_rad)
     c = math.cos(2.0 * beta_rad)
     return -(f1 * s - f2 * s), -(f1 * c + f2 * c), f1, f2, gap1, gap2
+
+
+# Communication points are t0 + k h in floating point, and an FMU's own clock adds h step after step: a point
+# meant to be the switch-on time may land an ulp or two below it. Far below any step size of interest.
+SWITCH_ON_TOLERANCE_S = 1e-12
+
+
+def bias_current(t_s: float, i_bias_a: float, t_on_s: float, enabled: bool) -> float:
+    """Coil current [A] of the bias-current controller: both coils at i_bias (Table 2: 1 A) from t_on on,
+    zero before and when disabled. The law of BiasCurrent.fmu and of the monolithic reference."""
+    return float(i_bias_a) if (enabled and t_s >= t_on_s - SWITCH_ON_TOLERANCE_S) else 0.0

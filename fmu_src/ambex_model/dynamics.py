@@ -27,7 +27,6 @@ P_SIZE = 12
 D_KIND, D_PHASE, D_ARC, D_DEPTH = range(4)
 # Layout of the packed AMB vector: gap, area, windings, beta, mu_0, i1, i2.
 A_S, A_AREA, A_WINDINGS, A_BETA, A_MU0, A_I1, A_I2 = range(7)
-A_SIZE = 7
 # Layout of the per-step outputs: a_x_p, a_y_p, F_bx, F_by, F_MX, F_MY.
 O_AXP, O_AYP, O_FBX, O_FBY, O_FMX, O_FMY = range(6)
 O_SIZE = 6

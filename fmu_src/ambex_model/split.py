@@ -29,7 +29,6 @@ SO_FBX, SO_FBY, SO_XP, SO_YP = range(4)
 SO_SIZE = 4
 # Layout of the packed pedestal vector.
 Q_MP, Q_KP, Q_CP, Q_G = range(4)
-Q_SIZE = 4
 
 
 def pack_pedestal(m_p: float, k_p: float, c_p: float, g: float) -> np.ndarray:
@@ -145,11 +144,6 @@ def advance_pedestal(y, n_steps, h, q, fbx, fby):
             y[:] = y0
             return 1
     return 0
-
-
-def static_deflection(load_n: float, k_p: float) -> float:
-    """Rest position y_p = -load / K_p [m] of a pedestal carrying `load_n` downward (its own weight included)."""
-    return -load_n / k_p
 
 
 def two_dof_frequencies(m_s: float, k_b: float, m_p: float, k_p: float) -> tuple[float, float]:

@@ -11,6 +11,7 @@ import time as wallclock
 
 import numpy as np
 from ambex_model import dynamics as dyn
+from ambex_model.amb import bias_current
 from ambex_model.parameters import AMB_DEFAULTS, PLANT_DEFAULTS, amb_from_named, plant_from_named
 
 from ..engine.observers import Results
@@ -57,8 +58,7 @@ def simulate_reference(system: SystemStructure | None = None, *, stop_time: floa
     data = np.empty((n_steps + 1, 1 + len(PLANT_COLUMNS) + len(AMB_COLUMNS)))
 
     def current(t):
-        on = bool(bias["enabled"]) and t >= bias["t_on"] - 1e-12
-        return float(bias["i_bias"]) if on else 0.0
+        return bias_current(t, bias["i_bias"], bias["t_on"], bool(bias["enabled"]))
 
     def record(k, t):
         data[k, 0] = t

@@ -53,7 +53,6 @@ from .structure import Component, Connection, DefaultExperiment, SystemStructure
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 AMBEX_NS = "urn:com.ambex:ssp-annotations:1.0"
 

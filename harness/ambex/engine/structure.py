@@ -75,12 +75,6 @@ class SystemStructure:
         raise KeyError(f"no component named {name!r} in system {self.name!r} "
                        f"(components: {', '.join(self.component_names) or 'none'})")
 
-    def connections_to(self, name: str) -> list[Connection]:
-        return [c for c in self.connections if c.dst == name]
-
-    def connections_from(self, name: str) -> list[Connection]:
-        return [c for c in self.connections if c.src == name]
-
     # ---------------------------------------------------------------- editing
     def replace_component(self, name: str, fmu_path: Path | str) -> "SystemStructure":
         """Return a copy of this system where component ``name`` uses another FMU
