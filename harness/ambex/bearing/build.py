@@ -1,4 +1,9 @@
-"""Build the ambex FMUs (and the default SSP system) from fmu_src/ with pythonfmu."""
+"""Build the ambex FMUs (and the default SSP system) from fmu_src/ with pythonfmu.
+
+Where they go by default: in a source checkout (fmu_src/ next to pyproject.toml) `<checkout>/build/fmus`,
+wherever the command runs; in a normal install (the sources in site-packages) `./build/fmus` under the
+current directory. `ambex build --out DIR` (and `ambex paper --system DIR/ambex.ssp`) choose another folder.
+"""
 from __future__ import annotations
 
 import argparse
@@ -12,9 +17,20 @@ import ambex_cache
 import ambex_fmukit
 import ambex_model
 
+# fmu_src/ of a checkout, or site-packages of an install: the wrapper scripts sit next to ambex_model.
 FMU_SRC = Path(ambex_model.__file__).resolve().parents[1]
-REPO_ROOT = FMU_SRC.parent
-DEFAULT_OUT = REPO_ROOT / "build" / "fmus"
+
+
+def source_checkout() -> Path | None:
+    """The checkout these sources belong to, or None for a normal (non-editable) install."""
+    root = FMU_SRC.parent
+    return root if FMU_SRC.name == "fmu_src" and (root / "pyproject.toml").is_file() else None
+
+
+def default_out_dir() -> Path:
+    """build/fmus of the checkout, or of the current directory when installed (see the module docstring)."""
+    return (source_checkout() or Path.cwd()) / "build" / "fmus"
+
 REQUIREMENTS = "numpy>=1.26\nnumba>=0.59\n"
 
 
@@ -73,29 +89,36 @@ def _drop_entries(fmu: Path, prefix: str) -> None:
 STAMP = ".ambex-sources"
 
 
+def bundled_sources() -> list[Path]:
+    """Every source file that goes into the FMUs: the wrapper scripts, the physics, the FMU kit, the cache rule."""
+    files = [FMU_SRC / s.script for s in FMUS] + [Path(ambex_cache.__file__).resolve()]
+    for pkg in (Path(ambex_model.__file__).parent, Path(ambex_fmukit.__file__).parent):
+        files += [p for p in pkg.rglob("*") if p.suffix in (".py", ".c") and "__pycache__" not in p.parts]
+    return sorted(files)
+
+
 def source_digest() -> str:
-    """A digest of everything that goes into the FMUs: fmu_src's sources, pythonfmu's version."""
+    """A digest of everything that goes into the FMUs (bundled_sources) and of pythonfmu's version."""
     import hashlib
 
     import pythonfmu
 
     h = hashlib.sha256(pythonfmu.__version__.encode())
-    for path in sorted(FMU_SRC.rglob("*")):
-        if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
-            h.update(str(path.relative_to(FMU_SRC)).encode())
-            h.update(path.read_bytes())
+    for path in bundled_sources():
+        h.update(str(path.relative_to(FMU_SRC)).encode())
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 
-def is_current(out_dir: Path = DEFAULT_OUT) -> bool:
+def is_current(out_dir: Path) -> bool:
     """Whether `out_dir` holds FMUs built by build_all from the present sources."""
     stamp = Path(out_dir) / STAMP
     return stamp.is_file() and stamp.read_text().strip() == source_digest()
 
 
-def ensure_built(out_dir: Path = DEFAULT_OUT, quiet: bool = False) -> Path:
+def ensure_built(out_dir: Path | None = None, quiet: bool = False) -> Path:
     """Build into `out_dir` unless it already holds FMUs of the present sources; returns out_dir."""
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir()
     if not is_current(out_dir):
         if not quiet:
             why = "the sources changed since the last build" if (out_dir / STAMP).exists() else "not built yet"
@@ -104,9 +127,9 @@ def ensure_built(out_dir: Path = DEFAULT_OUT, quiet: bool = False) -> Path:
     return out_dir
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, *, ssp: bool = True, quiet: bool = False) -> list[Path]:
-    """Build every FMU and the systems `ambex.ssp` and `ambex-split.ssp` into `out_dir`."""
-    out_dir = Path(out_dir)
+def build_all(out_dir: Path | None = None, *, ssp: bool = True, quiet: bool = False) -> list[Path]:
+    """Build every FMU and the systems `ambex.ssp` and `ambex-split.ssp` into `out_dir` (default_out_dir())."""
+    out_dir = Path(out_dir) if out_dir is not None else default_out_dir()
     (out_dir / STAMP).unlink(missing_ok=True)  # a build that stops half way is not current
     built = []
     for source in FMUS:
@@ -131,7 +154,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default: {DEFAULT_OUT})")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: build/fmus of the source checkout, or of the current "
+                             "directory when ambex is installed from a wheel)")
     parser.add_argument("--quiet", action="store_true", help="print nothing")
 
 
@@ -141,7 +166,8 @@ def run(args) -> int:
 
 
 def default_ssp_path(build_if_missing: bool = False, quiet: bool = True) -> Path:
-    """build/fmus/ambex.ssp; with `build_if_missing`, (re)built first if absent or older than the sources."""
+    """ambex.ssp in default_out_dir(); with `build_if_missing`, (re)built first if absent or older than the sources."""
+    out = default_out_dir()
     if build_if_missing:
-        ensure_built(DEFAULT_OUT, quiet=quiet)
-    return DEFAULT_OUT / "ambex.ssp"
+        ensure_built(out, quiet=quiet)
+    return out / "ambex.ssp"

@@ -327,11 +327,11 @@ def _fig_zoom(path: Path, spectra: dict, cases: dict, fr: float, bpfi: float) ->
 
 # ------------------------------------------------------------------------------------------ driver
 def _system_path(system_path, quiet: bool) -> Path:
-    from .build import DEFAULT_OUT, ensure_built
+    from .build import ensure_built
 
     if system_path is None:
         # The shipped system, rebuilt if build/fmus is missing or older than the sources.
-        return ensure_built(DEFAULT_OUT, quiet=quiet) / "ambex.ssp"
+        return ensure_built(None, quiet=quiet) / "ambex.ssp"
     path = Path(system_path)
     if not path.exists():
         if path.name != "ambex.ssp":
