@@ -17,6 +17,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from ambex.bearing.build import FMUS
 from conftest import FMI2_ERROR, FMI2_FATAL, all_finite
 
 # Table 2 / Table 1, written out here
@@ -60,12 +61,12 @@ def xml_root(path):
         return ET.fromstring(z.read("modelDescription.xml"))
 
 
-@pytest.mark.parametrize("name", [PLANT, AMB, BIAS])
+@pytest.mark.parametrize("name", [s.model_identifier for s in FMUS])
 def test_validate_fmu_finds_no_problems(fmu_paths, name):
     assert validate_fmu(str(fmu_paths[name])) == []
 
 
-@pytest.mark.parametrize("name", [PLANT, AMB, BIAS])
+@pytest.mark.parametrize("name", [s.model_identifier for s in FMUS])
 def test_units_descriptions_and_capabilities(fmu_paths, name):
     root = xml_root(fmu_paths[name])
     units = {u.get("name"): u for u in root.iter("Unit")}

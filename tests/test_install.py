@@ -68,8 +68,8 @@ def test_an_installed_ambex_builds_the_fmus_and_reproduces_the_paper(installed, 
     work.mkdir()
     _run([str(bin_dir / "ambex"), "build", "--quiet"], work, env)
     built = sorted(p.name for p in (work / "build" / "fmus").iterdir() if not p.name.startswith("."))
-    assert built == ["AmbActuator.fmu", "Bearing.fmu", "BearingPedestal.fmu", "BiasCurrent.fmu", "Pedestal.fmu",
-                     "ambex-split.ssp", "ambex.ssp"]
+    assert built == ["AmbActuator.fmu", "Bearing.fmu", "BearingPedestal.fmu", "BiasCurrent.fmu",
+                     "ExampleController.fmu", "Pedestal.fmu", "ambex-split.ssp", "ambex.ssp"]
     _run([str(bin_dir / "ambex"), "paper", "--quiet"], work, env)
     summary = json.loads((work / "out" / "paper" / "summary.json").read_text())
     assert summary["scenario"]["system"] == str(work / "build" / "fmus" / "ambex.ssp")

@@ -507,8 +507,7 @@ def c_host(tmp_path_factory):
         [cc, "-O0", "-o", str(d / "host"), str(d / "host.c"), "-ldl"],
         capture_output=True, text=True,
     )
-    if proc.returncode != 0:
-        pytest.skip(f"cannot build C host: {proc.stderr}")
+    assert proc.returncode == 0, f"cannot build the C host: {proc.stderr}"
     return d / "host"
 
 
@@ -555,11 +554,9 @@ def test_c_host_with_libpython_runs_the_fmu(fmus, c_host, tmp_path):
         PYTHONPATH=os.pathsep.join(p for p in sys.path if p.endswith("site-packages")),
     )
     proc = _run_host(c_host, unzip, guid, env)
-    if proc.returncode != 0 and "DONE" not in proc.stdout:
-        pytest.skip(
-            f"embedding Python in a C host failed here (rc={proc.returncode}):\n"
-            f"{proc.stdout}\n{proc.stderr}"
-        )
+    # What this test is for: a failure to embed Python in a C host is a failure, not a skip.
+    assert proc.returncode == 0 or "DONE" in proc.stdout, \
+        f"embedding Python in a C host failed (rc={proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     out = proc.stdout
     assert "Y 1\n" in out, out
     assert "SETNAN 3" in out

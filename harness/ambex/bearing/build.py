@@ -46,6 +46,8 @@ FMUS = (
     FmuSource("BiasCurrent", "ambex_bias_current.py"),
     FmuSource("Bearing", "ambex_bearing.py"),
     FmuSource("Pedestal", "ambex_pedestal.py"),
+    # Not in the shipped systems: the example of a replacement in the README (--replace BiasCurrent=...).
+    FmuSource("ExampleController", "ambex_example_controller.py"),
 )
 
 
