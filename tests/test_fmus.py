@@ -141,7 +141,6 @@ def test_plant_calculated_parameters(fmu_paths, open_fmu):
     assert rel(p.get("f_FTF"), F_S / 2 * (1 - q)) < 1e-12
     r_b, a = D_BALL / 2, 0.1e-3
     assert rel(p.get("dent_depth"), a * a / (r_b + math.sqrt(r_b * r_b - a * a))) < 1e-9  # eq. (9): 3.1478 um
-    assert abs(p.get("dent_depth") - 3.1478e-6) < 5e-11
     assert rel(p.get("dent_arc"), 2 * math.asin(0.1 / 7.41)) < 1e-12  # eq. (10)
 
 

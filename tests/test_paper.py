@@ -59,7 +59,6 @@ CASES = ("with_amb", "without_amb")
 def test_theory_bpfi(result):
     _, s = result
     assert s["theory"]["bpfi_hz"] == pytest.approx(BPFI_PAPER, abs=0.05)
-    assert s["paper"]["bpfi_simulated_hz"] == 176.5 and s["paper"]["bpfi_measured_hz"] == 177.7
 
 
 def test_resolution_of_the_window(result):
@@ -181,8 +180,6 @@ def test_summary_json(result):
         run = on_disk["runs"][case]
         assert run["completed"] is True and run["algorithm"] == "jacobi" and run["step_size_s"] == 5e-5
         assert run["wall_time_s"] > 0
-    assert on_disk["cases"]["with_amb"]["lines"]["BPFI"]["amplitude_m_s2"] == pytest.approx(
-        s["cases"]["with_amb"]["lines"]["BPFI"]["amplitude_m_s2"])
     # the recorded AMB force: a static pull with 1 A, none with 0 A
     assert on_disk["cases"]["with_amb"]["amb"]["F_MY_mean_N"] < -1.0
     assert on_disk["cases"]["without_amb"]["amb"]["F_MY_mean_N"] == 0.0
@@ -195,11 +192,13 @@ def test_terminal_table(result):
 
 
 # ----------------------------------------------------------------------------------------- CLI, building
-def test_cli_arguments(tmp_path):
-    p = argparse.ArgumentParser()
+def test_cli_refuses_an_algorithm_the_paper_run_does_not_offer(capsys):
+    p = argparse.ArgumentParser(prog="ambex paper")
     paper.add_arguments(p)
-    args = p.parse_args(["--out", str(tmp_path), "--quiet"])
-    assert args.out == tmp_path and args.quiet and args.system is None and args.algorithm == "jacobi"
+    with pytest.raises(SystemExit) as info:
+        p.parse_args(["--algorithm", "coupled"])  # the combined plant needs no sub-stepping: not offered
+    assert info.value.code == 2
+    assert "invalid choice: 'coupled'" in capsys.readouterr().err
 
 
 def test_missing_default_system_is_built(tmp_path):

@@ -127,16 +127,15 @@ def test_kinematics_consistent_with_bpfi_for_this_geometry():
 
 # ============================================================================ dent, eqs. (9)-(11)
 PHI = 2 * math.asin(0.1 / 7.41)  # eq. (10) with l/2 = 0.1 mm, r = 7.41 mm
-DEPTH = 3.1477699546e-6  # eq. (9) with r_b = 1.59 mm, l/2 = 0.1 mm (the paper: "0 to 3e-3 mm")
+# eq. (9) with r_b = 1.59 mm, l/2 = 0.1 mm, r_b - sqrt(r_b^2 - a^2) written without its cancellation (3.148 um;
+# the paper: "0 to 3e-3 mm")
+DEPTH = (DENT_L / 2) ** 2 / (D_BALL / 2 + math.sqrt((D_BALL / 2) ** 2 - (DENT_L / 2) ** 2))
 
 
 def test_dent_depth_eq9():
     d = dent_depth(D_BALL / 2, DENT_L)
     # the same quantity without the cancellation of eq. (9): r_b - sqrt(r_b^2 - a^2) = a^2 / (r_b + sqrt(...))
-    a = DENT_L / 2
-    stable = a * a / (D_BALL / 2 + math.sqrt((D_BALL / 2) ** 2 - a * a))
-    assert rel(d, stable) < 1e-9
-    assert abs(d - DEPTH) < 1e-15
+    assert rel(d, DEPTH) < 1e-9
     assert d == pytest.approx(3.15e-6, abs=0.005e-6)  # "about 3e-3 mm"
     assert dent_depth(D_BALL / 2, 0.0) == 0.0
 

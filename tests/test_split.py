@@ -336,9 +336,18 @@ def test_user_pedestal_without_states_support_still_couples(ssps, stiff_pedestal
         ex.terminate()
 
 
-def test_split_system_definition(fmu_dir):
-    s = split_system(fmu_dir)
-    assert [c.name for c in s.components] == ["Bearing", "Pedestal", "AmbActuator", "BiasCurrent"]
-    assert s.component("Bearing").parameters["shaft_speed"] == 1800.0
-    assert s.component("Bearing").parameters["dent_length"] == 0.2e-3
-    assert s.component("BiasCurrent").parameters["i_bias"] == 1.0
+def test_split_system_is_the_default_scenario_cut_at_the_bearing(fmu_dir):
+    """The split system must describe the same scenario as the combined one (the comparisons of this file
+    rely on it): the same bearing parameters, controller and AMB, and the combined plant's connections with
+    the plant's end renamed, plus the force and motion exchanged at the cut."""
+    from ambex.bearing.systems import default_system
+    s, d = split_system(fmu_dir), default_system(fmu_dir)
+    assert s.component("Bearing").parameters == d.component("BearingPedestal").parameters
+    for name in ("AmbActuator", "BiasCurrent"):
+        assert s.component(name).parameters == d.component(name).parameters
+    assert s.experiment == d.experiment
+    renamed = {str(c).replace("BearingPedestal", "Bearing") for c in d.connections}
+    cut = {str(c) for c in s.connections} - renamed
+    assert renamed <= {str(c) for c in s.connections}
+    assert cut == {"Bearing.F_bx -> Pedestal.F_bx", "Bearing.F_by -> Pedestal.F_by", "Pedestal.x_p -> Bearing.x_p",
+                   "Pedestal.y_p -> Bearing.y_p", "Pedestal.v_x_p -> Bearing.v_x_p", "Pedestal.v_y_p -> Bearing.v_y_p"}
