@@ -570,7 +570,7 @@ def read_system(path: Path | str, extract_to: Path | str | None = None, *,
                 transformation = _read_linear(t, f"connection {desc}")
         optional = any(ann.get("type") == CONNECTION_ANNOTATION and ann.find("ambex:Optional", NSMAP) is not None
                        for ann in ce.findall("ssd:Annotations/ssc:Annotation", NSMAP))
-        suppress = _parse_bool(ce.get("suppressUnitConversion", "false"), f"connection {desc}")
+        suppress = parse_bool(ce.get("suppressUnitConversion", "false"), f"connection {desc}")
         read.append((Connection(a["startElement"], a["startConnector"], a["endElement"], a["endConnector"],
                                 optional, transformation), suppress))
     for ann in sys_el.findall("ssd:Annotations/ssc:Annotation", NSMAP):
