@@ -3,7 +3,7 @@
 What it adds to pythonfmu 0.7.0:
 - a modelDescription with UnitDefinitions, a unit and description on every Real, min/max, and a
   ModelStructure whose Outputs list their true direct-feedthrough dependencies and whose InitialUnknowns
-  list every output and calculated parameter;
+  list every output and calculated parameter with the inputs and parameters it depends on;
 - checked sets: a value outside its range is refused with a message naming the variable and the range;
 - the convention that makes an error an fmi2Error rather than pythonfmu's fmi2Fatal: the message is
   logged with status Error before raising (see fmi2_status_shim.c, which maps it);
@@ -457,9 +457,16 @@ class AmbexSlave(_PythonFmuSlave):
                    and s.initial in ("approx", "calculated")]
         if initial:
             node = SubElement(structure, "InitialUnknowns")
+            # FMI 2.0 reads a missing `dependencies` as "all knowns", inputs included, which makes an importer
+            # see algebraic loops through every connection (OMSimulator does). In initialization mode an
+            # output depends on the inputs it feeds through (`depends_on`, the same law as when stepping) and
+            # possibly on any parameter (listed all: a superset, never a missing dependency); a calculated
+            # parameter on parameters only.
+            parameters = [index[p.name] for p in ordered if p.causality == "parameter"]
             for s in initial:
-                # Initial values may depend on any parameter; leaving out `dependencies` says exactly that.
-                SubElement(node, "Unknown", {"index": str(index[s.name])})
+                inputs = [index[d] for d in s.depends_on] if s.causality == "output" else []
+                deps = " ".join(str(i) for i in sorted(set(parameters + inputs)))
+                SubElement(node, "Unknown", {"index": str(index[s.name]), "dependencies": deps})
         return root
 
 

@@ -35,13 +35,8 @@ def default_system(fmu_dir: Path) -> SystemStructure:
 
 
 def write_default_ssp(fmu_dir: Path) -> Path:
-    import warnings
-
     from ..engine.ssp import write_ssp
-    with warnings.catch_warnings():
-        # K_b's unit N/m^1.5 has no integer base-unit exponents, so SSP (like FMI) cannot define it; known.
-        warnings.filterwarnings("ignore", message=r".*unit 'N/m1\.5'")
-        return write_ssp(default_system(fmu_dir), Path(fmu_dir) / "ambex.ssp")
+    return write_ssp(default_system(fmu_dir), Path(fmu_dir) / "ambex.ssp")
 
 
 # The same plant cut at the bearing (issue 5): shaft and balls in Bearing.fmu, the pedestal in Pedestal.fmu,
@@ -67,7 +62,8 @@ def split_system(fmu_dir: Path) -> SystemStructure:
     """The paper's scenario with the plant split into Bearing.fmu and Pedestal.fmu (same parameters)."""
     fmu_dir = Path(fmu_dir)
     return SystemStructure(
-        name="ambex-split",
+        # An identifier (OMSimulator refuses "ambex-split"); the file stays ambex-split.ssp.
+        name="ambex_split",
         components=[
             Component("Bearing", fmu_dir / "Bearing.fmu",
                       {"shaft_speed": 1800.0, "dent_length": 0.2e-3, "h_max": 5e-6}),
@@ -82,10 +78,5 @@ def split_system(fmu_dir: Path) -> SystemStructure:
 
 
 def write_split_ssp(fmu_dir: Path) -> Path:
-    import warnings
-
     from ..engine.ssp import write_ssp
-    with warnings.catch_warnings():
-        # K_b's unit N/m^1.5 has no integer base-unit exponents, so SSP (like FMI) cannot define it; known.
-        warnings.filterwarnings("ignore", message=r".*unit 'N/m1\.5'")
-        return write_ssp(split_system(fmu_dir), Path(fmu_dir) / "ambex-split.ssp")
+    return write_ssp(split_system(fmu_dir), Path(fmu_dir) / "ambex-split.ssp")

@@ -19,6 +19,25 @@ both inside ``ssd:DefaultExperiment/ssd:Annotations``:
   ``<osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="..."/></osp:Algorithm>``,
   the form libcosim reads when it is not given an explicit step size.
 
+The fixed-step master and its step are also stated for OMSimulator (3.0), in ``ssd:System/ssd:Annotations``
+as ``ssc:Annotation type="org.openmodelica"`` with ``<oms:Annotations><oms:SimulationInformation>
+<oms:FixedStepMaster description="oms-ma" stepSize="..." .../>``.  OMSimulator reads it with literal
+prefixes and only from the *first* ``ssc:Annotation`` of the System, and refuses a System without it;
+its system and component names must match ``[A-Za-z][A-Za-z0-9_]*`` (checked when writing).
+
+Parameter values: every component's ``ssv:ParameterSet`` has the same name, :data:`PARAMETER_SET`,
+because ecos applies only the set named at initialization (``ecos simulate --parameterSet default``),
+and a set of that name across all components.
+
+Units: a connector's unit is the FMU variable's, defined in ``ssd:Units`` by the FMU's own
+``UnitDefinitions``.  A unit the FMU declares without a ``BaseUnit`` (FMI 2.0 allows that; SSP 1.0 needs
+one, with integer exponents, for every unit it names) cannot be defined in the SSD: such a connector is
+written without a unit, so that SSP's default rule (the FMU variable's unit) applies, and its
+``description`` names the unit.
+
+No system-level connectors: connections to them (the SSP way to expose a system's outputs) are refused
+by libcosim 0.0.6 (``No such node (<xmlattr>.endElement)``) and by ecos 0.7.2 (``No element named``).
+
 ``read_system(path)`` reads an ``.ssp`` archive, a directory containing
 ``SystemStructure.ssd``, or a ``.ssd`` file whose ``source`` attributes are
 relative to the ``.ssd``'s folder.  Parsing is done with lxml by namespace (not
@@ -35,6 +54,7 @@ import atexit
 import hashlib
 import math
 import os
+import re
 import shutil
 import tempfile
 import urllib.parse
@@ -55,39 +75,30 @@ SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 AMBEX_NS = "urn:com.ambex:ssp-annotations:1.0"
+# OMSimulator's namespace is the address of its schema (schema/oms.xsd, targetNamespace).
+OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 
 AMBEX_ANNOTATION = "com.ambex.master"
 OSP_ANNOTATION = "com.opensimulationplatform"
+OMS_ANNOTATION = "org.openmodelica"
+# OMSimulator 3.0's fixed-step master and its default tolerances (unused by a fixed-step master, but
+# required attributes of oms:FixedStepMaster in its schema).
+OMS_FIXED_STEP_MASTER = "oms-ma"
+OMS_TOLERANCE = 1e-4
+PARAMETER_SET = "default"
+# OMSimulator 3.0's identifier rule (ComRef re_ident) for system and component names.
+_OMS_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 FMU_MIME = "application/x-fmu-sharedlibrary"
 SSV_MIME = "application/x-ssp-parameter-set"
 SSD_NAME = "SystemStructure.ssd"
 
-NSMAP = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "ambex": AMBEX_NS}
+NSMAP = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "ambex": AMBEX_NS, "oms": OMS_NS}
 
 _FMI_TYPES = ("Real", "Integer", "Boolean", "String")
 # FMU variable causality -> SSP connector kind (others are not exported)
 _KIND = {"input": "input", "output": "output", "parameter": "parameter",
          "calculatedParameter": "calculatedParameter"}
 
-# Base units (SI exponents, factor, offset) for common unit names, used when an
-# FMU declares a unit name without a <BaseUnit> in its UnitDefinitions.
-_SI: dict[str, dict[str, float]] = {
-    "1": {}, "": {},
-    "m": {"m": 1}, "mm": {"m": 1, "factor": 1e-3}, "um": {"m": 1, "factor": 1e-6},
-    "s": {"s": 1}, "ms": {"s": 1, "factor": 1e-3},
-    "kg": {"kg": 1}, "A": {"A": 1}, "K": {"K": 1}, "mol": {"mol": 1}, "cd": {"cd": 1},
-    "rad": {"rad": 1}, "deg": {"rad": 1, "factor": math.pi / 180},
-    "Hz": {"s": -1}, "1/s": {"s": -1}, "rad/s": {"rad": 1, "s": -1},
-    "rpm": {"rad": 1, "s": -1, "factor": 2 * math.pi / 60},
-    "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "m/s^2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1},
-    "Pa": {"kg": 1, "m": -1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
-    "W": {"kg": 1, "m": 2, "s": -3}, "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
-    "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2}, "H": {"kg": 1, "m": 2, "s": -2, "A": -2},
-    "T": {"kg": 1, "s": -2, "A": -1}, "Wb": {"kg": 1, "m": 2, "s": -2, "A": -1},
-    "kg.m2": {"kg": 1, "m": 2},
-}
 _BASE_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
@@ -109,6 +120,7 @@ class _Var:
 class _FmuInfo:
     variables: dict[str, _Var]
     units: dict[str, dict[str, float]]   # unit name -> base unit attrs (from UnitDefinitions)
+    declared_units: set[str]             # every unit of the UnitDefinitions, with a BaseUnit or not
 
 
 def _fmu_info(fmu_path: Path) -> _FmuInfo:
@@ -120,7 +132,9 @@ def _fmu_info(fmu_path: Path) -> _FmuInfo:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
         variables[v.name] = _Var(v.name, v.type, v.causality or "local", v.variability, unit)
     units: dict[str, dict[str, float]] = {}
+    declared = set()
     for u in md.unitDefinitions or []:
+        declared.add(u.name)
         if u.baseUnit is not None:
             b = u.baseUnit
             d = {k: getattr(b, k) for k in _BASE_KEYS if getattr(b, k)}
@@ -129,7 +143,7 @@ def _fmu_info(fmu_path: Path) -> _FmuInfo:
             if b.offset != 0.0:
                 d["offset"] = b.offset
             units[u.name] = d
-    return _FmuInfo(variables, units)
+    return _FmuInfo(variables, units, declared)
 
 
 # ================================================================== writing
@@ -200,6 +214,7 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
     connections and parameters against it.
     """
     system.validate_names()
+    _check_identifiers(system)
     sources = sources or _resource_names(system)
     infos: dict[str, _FmuInfo] = {}
     for c in system.components:
@@ -265,12 +280,13 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
                 ce = etree.SubElement(cons_el, _q(SSD_NS, "Connector"), name=name, kind=kind)
                 te = etree.SubElement(ce, _q(SSC_NS, typ))
                 if typ == "Real" and unit:
-                    base = (info.units.get(unit) if info else None)
+                    base = info.units.get(unit)
                     if base is None:
-                        base = _SI.get(unit)
-                    if base is None:
-                        warnings.warn(f"SSP export: unit {unit!r} of {c.name}.{name} has no base "
-                                      "unit definition; connector written without unit")
+                        if unit in info.declared_units:
+                            ce.set("description", f"unit {unit} (the FMU defines no SI base unit for it)")
+                        else:
+                            warnings.warn(f"SSP export: unit {unit!r} of {c.name}.{name} is not in the "
+                                          "FMU's UnitDefinitions; connector written without unit")
                         continue
                     prev = units_needed.setdefault(unit, base)
                     if prev != base:
@@ -284,7 +300,7 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
                                   _q(SSD_NS, "ParameterBinding"))
             pv = etree.SubElement(pb, _q(SSD_NS, "ParameterValues"))
             pset = etree.SubElement(pv, _q(SSV_NS, "ParameterSet"), version="1.0",
-                                    name=f"{c.name}")
+                                    name=PARAMETER_SET)
             params = etree.SubElement(pset, _q(SSV_NS, "Parameters"))
             for pname, value in c.parameters.items():
                 fmi_type = None
@@ -308,6 +324,8 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
             etree.SubElement(conns, _q(SSD_NS, "Connection"), startElement=con.src,
                              startConnector=con.src_var, endElement=con.dst,
                              endConnector=con.dst_var)
+    if system.experiment.step_size is not None:
+        _add_oms_master(sys_el, system.experiment.step_size)
 
     if units_needed:
         units_el = etree.SubElement(root, _q(SSD_NS, "Units"))
@@ -338,6 +356,23 @@ def build_ssd(system: SystemStructure, sources: dict[str, str] | None = None,
         etree.SubElement(alg, _q(OSP_NS, "FixedStepAlgorithm"),
                          baseStepSize=_fmt_float(exp.step_size))
     return etree.ElementTree(root)
+
+
+def _add_oms_master(sys_el: etree._Element, step_size: float) -> None:
+    """OMSimulator's fixed-step master with the system's step (see the module docstring)."""
+    anns = etree.SubElement(sys_el, _q(SSD_NS, "Annotations"))
+    a = etree.SubElement(anns, _q(SSC_NS, "Annotation"), type=OMS_ANNOTATION)
+    info = etree.SubElement(etree.SubElement(a, _q(OMS_NS, "Annotations")), _q(OMS_NS, "SimulationInformation"))
+    etree.SubElement(info, _q(OMS_NS, "FixedStepMaster"), description=OMS_FIXED_STEP_MASTER,
+                     stepSize=_fmt_float(step_size), absoluteTolerance=_fmt_float(OMS_TOLERANCE),
+                     relativeTolerance=_fmt_float(OMS_TOLERANCE))
+
+
+def _check_identifiers(system: SystemStructure) -> None:
+    for what, name in [("system", system.name)] + [("component", c.name) for c in system.components]:
+        if not _OMS_IDENT.fullmatch(name):
+            raise ValueError(f"{what} name {name!r} is not an identifier ([A-Za-z][A-Za-z0-9_]*, which "
+                             "OMSimulator requires of SSP system and component names)")
 
 
 def _ssd_bytes(tree: etree._ElementTree) -> bytes:
