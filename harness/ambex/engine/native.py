@@ -11,14 +11,13 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import shutil
-import subprocess
 import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from ..toolchain import compile_c
 from .execution import Execution
 
 OP_DO_STEP, OP_GET_REAL, OP_SET_REAL, OP_COPY, OP_MEAN = range(5)
@@ -55,16 +54,9 @@ def library():
         digest = hashlib.sha256(code).hexdigest()[:16]
         target = _cache_dir() / f"ambex_executor-{digest}.so"
         if not target.exists():
-            cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-            if cc is None:
-                raise RuntimeError("no C compiler (cc) found")
             target.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-                out = Path(tmp) / target.name
-                proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(out), str(SOURCE)],
-                                      capture_output=True, text=True)
-                if proc.returncode != 0:
-                    raise RuntimeError(f"compiling {SOURCE.name} failed: {proc.stderr.strip()}")
+                out = compile_c([SOURCE], Path(tmp) / target.name)
                 os.replace(out, target)  # atomic: concurrent first uses do not see a half-written file
         lib = ctypes.CDLL(str(target))
         lib.ambex_run.restype = ctypes.c_int
