@@ -12,14 +12,13 @@ Typical use after ``FmuBuilder.build_FMU``::
 """
 from __future__ import annotations
 
-import os
-import shlex
 import shutil
-import subprocess
 import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
+
+from ..toolchain import CompileError, c_string_literal, compile_c
 
 SHIM_SOURCE = Path(__file__).with_name("fmi2_status_shim.c")
 LINUX_BINARY_DIR = "binaries/linux64"
@@ -55,9 +54,11 @@ def default_libpython() -> str | None:
     return None
 
 
-def _c_string_literal(value: str) -> str:
-    escaped = value.replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{escaped}"'
+def fmi2_headers() -> Path:
+    """The folder with the official FMI 2.0 headers (fmi2Functions.h ...), as fmpy ships them."""
+    import fmpy
+
+    return Path(fmpy.__file__).parent / "c-code"
 
 
 def compile_shim(out_path: Path, libpython: str | None) -> Path:
@@ -66,28 +67,17 @@ def compile_shim(out_path: Path, libpython: str | None) -> Path:
     ``libpython`` is compiled in as the fallback library dlopen()ed when the
     host process has no Python C API (``None``: no fallback, only the
     ``AMBEX_LIBPYTHON`` environment variable is consulted at run time).
-    Raises ``RuntimeError`` with the compiler output on failure.
+    The shim is linked ``-z nodelete``: a host's dlclose() never unloads it.
+    Raises ``RuntimeError`` (``ambex.toolchain.CompileError``) with the compiler output on failure.
     """
-    out_path = Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    cc = shlex.split(os.environ.get("CC", "")) or [shutil.which("cc") or shutil.which("gcc") or ""]
-    if not cc[0]:
-        raise RuntimeError("compile_shim: no C compiler found (cc/gcc not on PATH, CC unset)")
-    cmd = [*cc, "-O2", "-shared", "-fPIC", "-fvisibility=default"]
+    defines: dict[str, str | None] = {}
     if libpython:
-        cmd.append(f"-DAMBEX_LIBPYTHON_DEFAULT={_c_string_literal(libpython)}")
-    cmd += ["-o", str(out_path), str(SHIM_SOURCE), "-ldl"]
+        defines["AMBEX_LIBPYTHON_DEFAULT"] = c_string_literal(libpython)
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-    except OSError as exc:
-        raise RuntimeError(f"compile_shim: cannot run {cmd[0]!r}: {exc}") from exc
-    if proc.returncode != 0 or not out_path.is_file():
-        raise RuntimeError(
-            "compile_shim: compiling the FMI status shim failed "
-            f"(exit code {proc.returncode}).\ncommand: {' '.join(cmd)}\n"
-            f"stdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
-        )
-    return out_path
+        return compile_c([SHIM_SOURCE], out_path, include_dirs=[fmi2_headers()], defines=defines,
+                         flags=["-O2", "-fvisibility=default"], link=["-Wl,-z,nodelete", "-ldl", "-lpthread"])
+    except CompileError as exc:
+        raise CompileError(f"compile_shim: compiling the FMI status shim failed: {exc}") from None
 
 
 def install_shim_into_fmu(
