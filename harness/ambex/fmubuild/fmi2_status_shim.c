@@ -23,10 +23,16 @@
  *
  * 2. Unloading.  The shim is linked with -z nodelete and loads pythonfmu's library RTLD_NODELETE: a
  *    host's dlclose() of one FMU leaves both in memory, so nothing that other live instances of any
- *    ambex FMU rely on (the interpreter, pythonfmu's state) goes away with it.
+ *    ambex FMU rely on (the interpreter, pythonfmu's state, the thread-exit hook below) goes away with it.
  *    The exit-time clean-up (release_pythonfmu_state) therefore runs only at real process exit.
  *
- * 3. Logging: the inner instance is always created with loggingOn = fmi2True and a callback struct
+ * 3. One Python thread state per host thread.  pythonfmu wraps every FMI call in PyGILState_Ensure/
+ *    Release, which in a thread without a Python thread state creates one and destroys it again, each
+ *    call.  Before forwarding, the shim gives such a thread a lasting thread state (created once, GIL
+ *    released) so pythonfmu's Ensure/Release only take and drop the GIL; it is deleted when the thread
+ *    exits.  Threads that already have one (Python hosts) are left alone.
+ *
+ * 4. Logging: the inner instance is always created with loggingOn = fmi2True and a callback struct
  *    owned by the shim.  The shim logger
  *   - records the worst status logged during the current API call,
  *   - forwards a message to the importer if its status >= fmi2Warning, or if the importer enabled debug
@@ -273,7 +279,46 @@ static struct {
     void *(*SaveThread)(void);
     void (*RestoreThread)(void *);
     int (*RunSimpleString)(const char *);
+    void (*ClearThreadState)(void *);
+    void (*DeleteCurrentThreadState)(void);
 } py;
+
+static pthread_key_t thread_state_key;
+static pthread_once_t thread_state_once = PTHREAD_ONCE_INIT;
+/* Marks a thread whose Python thread state belongs to someone else (a Python host's thread). */
+static char foreign_thread_state;
+
+/* At thread exit: delete the lasting thread state the shim made for this thread. */
+static void drop_thread_state(void *tstate) {
+    if (tstate == NULL || tstate == &foreign_thread_state || !py.ready || !py.IsInitialized())
+        return;
+    /* Not PyGILState_Release: by now glibc has cleared Python's own thread-specific slot, which
+     * Release insists on. Clear and delete the state directly (this also releases the GIL). */
+    py.RestoreThread(tstate);
+    py.ClearThreadState(tstate);
+    py.DeleteCurrentThreadState();
+}
+
+static void make_thread_state_key(void) {
+    pthread_key_create(&thread_state_key, drop_thread_state);
+}
+
+/* Give the calling thread a Python thread state that lasts until the thread exits (see 3. above). */
+static void ensure_thread_state(void) {
+    void *tstate;
+    if (!py.ready || pthread_getspecific(thread_state_key) != NULL)
+        return;
+    if (py.GetThisThreadState() != NULL) {
+        pthread_setspecific(thread_state_key, &foreign_thread_state);
+        return;
+    }
+#ifdef AMBEX_SHIM_PER_CALL_THREAD_STATE /* pythonfmu's own behaviour, kept for the benchmark */
+    return;
+#endif
+    py.GILStateEnsure(); /* creates the thread state and takes the GIL */
+    tstate = py.SaveThread(); /* drops the GIL, keeps the state (PyGILState count 1) */
+    pthread_setspecific(thread_state_key, tstate);
+}
 
 static void *python_symbol(const char *name) {
     void *sym = dlsym(RTLD_DEFAULT, name);
@@ -423,11 +468,14 @@ static int ensure_python(void) {
     py.SaveThread = (void *(*)(void))python_symbol("PyEval_SaveThread");
     py.RestoreThread = (void (*)(void *))python_symbol("PyEval_RestoreThread");
     py.RunSimpleString = (int (*)(const char *))python_symbol("PyRun_SimpleString");
-    if (!py.IsInitialized || !py.GetThisThreadState || !py.GILStateEnsure || !py.GILStateRelease ||
+    py.ClearThreadState = (void (*)(void *))python_symbol("PyThreadState_Clear");
+    py.DeleteCurrentThreadState = (void (*)(void))python_symbol("PyThreadState_DeleteCurrent");
+    if (!py.ClearThreadState || !py.DeleteCurrentThreadState || !py.IsInitialized || !py.GetThisThreadState || !py.GILStateEnsure || !py.GILStateRelease ||
         !py.SaveThread || !py.RestoreThread || !py.RunSimpleString)
         return 0;
     if (!py.IsInitialized() && !start_python())
         return 0;
+    pthread_once(&thread_state_once, make_thread_state_key);
     py.ready = 1;
     return 1;
 }
@@ -574,6 +622,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         shim_log_outer(functions, instanceName, fmi2Fatal, error_copy);
         return NULL;
     }
+    ensure_thread_state();
 
     s = (ShimInstance *)calloc(1, sizeof *s);
     if (s == NULL) {
@@ -616,6 +665,7 @@ void fmi2FreeInstance(fmi2Component c) {
     if (s == NULL)
         return;
     if (s->inner != NULL) {
+        ensure_thread_state();
         begin_call(s);
         inner.FreeInstance(s->inner);
         s->inner = NULL;
@@ -624,7 +674,7 @@ void fmi2FreeInstance(fmi2Component c) {
     free(s);
 }
 
-/* Forward a status-returning call: NULL guard, reset, call, map. Inside, `c` is
+/* Forward a status-returning call: NULL guard, thread state, reset, call, map. Inside, `c` is
  * pythonfmu's component. */
 #define SHIM_FORWARD(call)                                                                         \
     {                                                                                              \
@@ -633,6 +683,7 @@ void fmi2FreeInstance(fmi2Component c) {
         if (s_ == NULL || s_->inner == NULL)                                                       \
             return fmi2Error;                                                                      \
         c = s_->inner;                                                                             \
+        ensure_thread_state();                                                                     \
         begin_call(s_);                                                                            \
         return end_call(s_, inner.call);                                                           \
     }

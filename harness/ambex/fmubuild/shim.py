@@ -61,18 +61,22 @@ def fmi2_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def compile_shim(out_path: Path, libpython: str | None) -> Path:
+def compile_shim(out_path: Path, libpython: str | None, *, per_call_thread_state: bool = False) -> Path:
     """Compile ``fmi2_status_shim.c`` into the shared library ``out_path``.
 
     ``libpython`` is compiled in as the fallback library dlopen()ed when the
     host process has no Python C API (``None``: no fallback, only the
     ``AMBEX_LIBPYTHON`` environment variable is consulted at run time).
+    ``per_call_thread_state`` builds pythonfmu's own behaviour (a new Python
+    thread state for every call from a non-Python thread), for benchmarks only.
     The shim is linked ``-z nodelete``: a host's dlclose() never unloads it.
     Raises ``RuntimeError`` (``ambex.toolchain.CompileError``) with the compiler output on failure.
     """
     defines: dict[str, str | None] = {}
     if libpython:
         defines["AMBEX_LIBPYTHON_DEFAULT"] = c_string_literal(libpython)
+    if per_call_thread_state:
+        defines["AMBEX_SHIM_PER_CALL_THREAD_STATE"] = None
     try:
         return compile_c([SHIM_SOURCE], out_path, include_dirs=[fmi2_headers()], defines=defines,
                          flags=["-O2", "-fvisibility=default"], link=["-Wl,-z,nodelete", "-ldl", "-lpthread"])
