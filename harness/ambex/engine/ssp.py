@@ -51,6 +51,7 @@ optional schema validation.
 from __future__ import annotations
 
 import atexit
+import decimal
 import hashlib
 import math
 import os
@@ -295,8 +296,13 @@ def _add_oms_master(sys_el: etree._Element, step_size: float) -> None:
     a = etree.SubElement(anns, _q(SSC_NS, "Annotation"), type=OMS_ANNOTATION)
     info = etree.SubElement(etree.SubElement(a, _q(OMS_NS, "Annotations")), _q(OMS_NS, "SimulationInformation"))
     etree.SubElement(info, _q(OMS_NS, "FixedStepMaster"), description=OMS_FIXED_STEP_MASTER,
-                     stepSize=_fmt_float(step_size), absoluteTolerance=_fmt_float(OMS_TOLERANCE),
-                     relativeTolerance=_fmt_float(OMS_TOLERANCE))
+                     stepSize=_fmt_decimal(step_size), absoluteTolerance=_fmt_decimal(OMS_TOLERANCE),
+                     relativeTolerance=_fmt_decimal(OMS_TOLERANCE))
+
+
+def _fmt_decimal(x: float) -> str:
+    """The shortest exact text of `x` without an exponent (OMSimulator's schema types them xs:decimal)."""
+    return format(decimal.Decimal(_fmt_float(x)), "f")
 
 
 def _check_identifiers(system: SystemStructure) -> None:
