@@ -10,9 +10,9 @@ Over a communication step from t0 the pedestal position is taken as x_p(t0) + v_
 inputs), else held at x_p(t0). The contact force outputs follow the displacement inputs at once (direct
 feedthrough, declared in the ModelStructure).
 """
-import numpy as np
+from ambex_fmukit import Fmi2Slave  # first: it says what to install if numpy is missing
 
-from ambex_fmukit import Fmi2Slave
+import numpy as np
 from ambex_model import dynamics as dyn
 from ambex_model import split as sp
 from ambex_model.catalog import BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_PARAMETERS, bearing_characteristics

@@ -2,9 +2,9 @@
 
 A thin FMI wrapper: it declares the variables and calls ambex_model, where the equations live.
 """
-import numpy as np
+from ambex_fmukit import Fmi2Slave  # first: it says what to install if numpy is missing
 
-from ambex_fmukit import Fmi2Slave
+import numpy as np
 from ambex_model import dynamics as dyn
 from ambex_model.catalog import BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_PARAMETERS, bearing_characteristics
 from ambex_model.parameters import PLANT_DEFAULTS as D0, plant_from_named

@@ -6,9 +6,9 @@ equations live in ambex_model.split.
 """
 import math
 
-import numpy as np
+from ambex_fmukit import Fmi2Slave  # first: it says what to install if numpy is missing
 
-from ambex_fmukit import Fmi2Slave
+import numpy as np
 from ambex_model import dynamics as dyn
 from ambex_model import split as sp
 from ambex_model.catalog import INTERNAL_STEP, PLANT_PARAMETERS

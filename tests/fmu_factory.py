@@ -1,12 +1,8 @@
-"""Build small test FMUs from a script text, with the same kit (units, shim) as the shipped ones."""
+"""Build small test FMUs from a script text, with the same builder (kit, renaming, shim) as the shipped ones."""
 from __future__ import annotations
 
 import itertools
-import shutil
 from pathlib import Path
-
-import ambex_fmukit
-import ambex_model
 
 _COUNTER = itertools.count(1)
 
@@ -16,22 +12,14 @@ def build_test_fmu(script: str, class_name: str, out_dir: Path) -> Path:
 
     The module gets a name unique in this process: pythonfmu FMUs share one interpreter and sys.modules.
     """
-    from pythonfmu import FmuBuilder
-    from ambex.fmubuild.shim import install_shim_into_fmu
+    from ambex.bearing.build import bundled_packages
+    from ambex.fmubuild.builder import build_fmu
 
     src = Path(out_dir) / f"src_{class_name}_{next(_COUNTER)}"
     src.mkdir(parents=True)
-    module = f"ambex_test_{class_name.lower()}_{next(_COUNTER)}"
-    script_path = src / f"{module}.py"
+    script_path = src / f"ambex_test_{class_name.lower()}_{next(_COUNTER)}.py"
     script_path.write_text(script)
-    files = []
-    for pkg in (Path(ambex_model.__file__).parent, Path(ambex_fmukit.__file__).parent):
-        dest = src / pkg.name
-        shutil.copytree(pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.c", "shim_build.py"))
-        files.append(dest)
-    fmu = Path(FmuBuilder.build_FMU(script_path, dest=out_dir, project_files=files))
-    install_shim_into_fmu(fmu, class_name)
-    return fmu
+    return build_fmu(script_path, out_dir, packages=bundled_packages())
 
 
 CONSTANT_CURRENT = '''

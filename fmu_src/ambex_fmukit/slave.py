@@ -25,6 +25,8 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real
 from xml.etree.ElementTree import Element, SubElement
 
+from ._version import __version__
+from .requirements import description_line, missing_recommended
 from .units import UNITS
 from .variables import VarSpec
 
@@ -47,8 +49,8 @@ class AmbexSlave(_PythonFmuSlave):
         super().__init__(**kwargs)
         self.author = "ambex developers"
         self.license = "MIT"
-        self.version = "0.1.0"
-        self.description = self.model_description
+        self.version = __version__
+        self.description = " ".join(filter(None, (self.model_description, description_line())))
         self.specs: dict[str, VarSpec] = {}
         self._spec_by_vr: dict[int, VarSpec] = {}
         self._real_getters: dict[int, Any] = {}
@@ -58,6 +60,8 @@ class AmbexSlave(_PythonFmuSlave):
         self._input_hook = self._find_input_hook()
         self.time = 0.0
         self.initialized = False
+        for text in missing_recommended():
+            self.log(f"{self.instance_name}: {text}", Fmi2Status.warning, "logStatusWarning")
 
     # ------------------------------------------------------------------ declarations
     def declare(self, name: str, type: str, causality: str, description: str, *, unit: str | None = None,
@@ -396,7 +400,7 @@ class AmbexSlave(_PythonFmuSlave):
         cosim.set("canGetAndSetFMUstate", "true")
         cosim.set("canSerializeFMUstate", "true")
         cosim.set("canHandleVariableCommunicationStepSize", "true")
-        cosim.set("needsExecutionTool", "false")
+        cosim.set("needsExecutionTool", "true")  # a Python with the packages of resources/requirements.txt
         children = list(root)
         insert_at = 1 + children.index(cosim)
         used = sorted({s.unit for s in self.specs.values() if s.unit})

@@ -46,9 +46,12 @@ def _install_locator() -> bool:
         caching._CacheLocator  # noqa: B018 - the base class this relies on
     except Exception:  # pragma: no cover - numba missing or changed: compile without a cache
         return False
+    # One locator per process serves every copy of this package (FMU builds rename it, and each FMU
+    # carries one): it recognises their folder names, registered here by each copy as it is imported.
+    packages = caching.__dict__.setdefault("_ambex_package_names", set())
+    packages.add(Path(__file__).resolve().parent.name)
     if getattr(caching, "_ambex_locator_installed", False):
         return True
-    package_dir = Path(__file__).resolve().parent
 
     class _ContentKeyedLocator(caching._CacheLocator):
         def __init__(self, py_func, py_file):
@@ -74,7 +77,7 @@ def _install_locator() -> bool:
         def from_function(cls, py_func, py_file):
             path = Path(py_file).resolve()
             # Only this package's files, wherever an importer unpacked them.
-            if path.parent.name != package_dir.name or not path.is_file():
+            if path.parent.name not in packages or not path.is_file():
                 return None
             try:
                 self = cls(py_func, str(path))

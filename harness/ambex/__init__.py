@@ -14,13 +14,14 @@ This module is the facade most users need: `load_system` (which also knows the s
 """
 from pathlib import Path
 
+from ambex_fmukit._version import __version__
+
 from .engine.execution import IncompatibleComponent
 from .engine.fmi import ComponentError
 from .engine.observers import Results
 from .engine.run import SimulationError, run_system
 from .engine.simulation import Simulation
 
-__version__ = "0.1.0"
 __all__ = ["Simulation", "load_system", "run_system", "reference", "Results", "ComponentError", "SimulationError",
            "IncompatibleComponent", "__version__"]
 

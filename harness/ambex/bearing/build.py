@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import argparse
-import shutil
-import sys
-import tempfile
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,7 +12,9 @@ import ambex_model
 FMU_SRC = Path(ambex_model.__file__).resolve().parents[1]
 REPO_ROOT = FMU_SRC.parent
 DEFAULT_OUT = REPO_ROOT / "build" / "fmus"
-REQUIREMENTS = "numpy>=1.26\nnumba>=0.59\n"
+# The distributions an FMU needs at run time; their version specifiers come from pyproject.toml.
+FMU_REQUIRED = ("numpy",)
+FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-25x slower"}
 
 
 @dataclass(frozen=True)
@@ -32,40 +32,38 @@ FMUS = (
 )
 
 
+def declared_requirements(names) -> dict[str, str]:
+    """{name: specifier} of `names` as ambex's own requirements (pyproject.toml) state them."""
+    from importlib.metadata import requires
+
+    found = {}
+    for spec in requires("ambex") or ():
+        if ";" in spec:  # extras and markers are not the FMU's business
+            continue
+        name = re.split(r"[<>=!~ \[]", spec, maxsplit=1)[0].strip().lower()
+        if name in names:
+            found[name] = spec.replace(" ", "")
+    missing = set(names) - set(found)
+    if missing:
+        raise RuntimeError(f"pyproject.toml does not list {sorted(missing)} in ambex's dependencies")
+    return found
+
+
 def build_fmu(source: FmuSource, out_dir: Path, *, shim: bool = True) -> Path:
     """Build one FMU into `out_dir` and return its path."""
-    from pythonfmu import FmuBuilder
+    from ..fmubuild.builder import build_fmu as build
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="ambex_build_") as tmp:
-        tmp = Path(tmp)
-        # Copy the packages without caches so that the FMU carries sources only.
-        packages = []
-        for pkg in (Path(ambex_model.__file__).parent, Path(ambex_fmukit.__file__).parent):
-            dest = tmp / pkg.name
-            shutil.copytree(pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.so", "*.o", "*.c", "shim_build.py"))
-            packages.append(dest)
-        requirements = tmp / "requirements.txt"
-        requirements.write_text(REQUIREMENTS)
-        script = FMU_SRC / source.script
-        fmu = FmuBuilder.build_FMU(script, dest=out_dir, project_files=[*packages, requirements])
-    fmu = Path(fmu)
-    if shim and sys.platform.startswith("linux"):
-        from ..fmubuild.shim import install_shim_into_fmu
-        install_shim_into_fmu(fmu, source.model_identifier)
-        # pythonfmu's win64 library would report every error as fmi2OK (no shim there): not shipped.
-        _drop_entries(fmu, "binaries/win64/")
+    required = declared_requirements(FMU_REQUIRED)
+    recommended = declared_requirements(FMU_RECOMMENDED)
+    fmu = build(FMU_SRC / source.script, out_dir, packages=bundled_packages(),
+                required=list(required.values()),
+                recommended={recommended[name]: why for name, why in FMU_RECOMMENDED.items()}, shim=shim)
     return fmu
 
 
-def _drop_entries(fmu: Path, prefix: str) -> None:
-    import zipfile
-
-    with zipfile.ZipFile(fmu) as src:
-        entries = [(info, src.read(info)) for info in src.infolist() if not info.filename.startswith(prefix)]
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as dst:
-        for info, data in entries:
-            dst.writestr(info, data)
+def bundled_packages() -> list[Path]:
+    """The packages every ambex FMU carries: the physics and the FMU kit."""
+    return [Path(ambex_model.__file__).parent, Path(ambex_fmukit.__file__).parent]
 
 
 STAMP = ".ambex-sources"
@@ -78,10 +76,13 @@ def source_digest() -> str:
     import pythonfmu
 
     h = hashlib.sha256(pythonfmu.__version__.encode())
-    for path in sorted(FMU_SRC.rglob("*")):
-        if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
-            h.update(str(path.relative_to(FMU_SRC)).encode())
-            h.update(path.read_bytes())
+    h.update(repr(declared_requirements((*FMU_REQUIRED, *FMU_RECOMMENDED))).encode())
+    tools = Path(__file__).resolve().parents[1] / "fmubuild"  # the builder and the shim
+    for root in (FMU_SRC, tools):
+        for path in sorted(root.rglob("*")):
+            if path.suffix in (".py", ".c") and "__pycache__" not in path.parts:
+                h.update(str(path.relative_to(root)).encode())
+                h.update(path.read_bytes())
     return h.hexdigest()
 
 

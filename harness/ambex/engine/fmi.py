@@ -8,7 +8,6 @@ from __future__ import annotations
 import atexit
 import ctypes
 import hashlib
-import os
 import tempfile
 import threading
 import weakref
@@ -20,6 +19,8 @@ import fmpy
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from ..fmubuild.shim import release_pythonfmu_libraries
 
 STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 
@@ -94,31 +95,6 @@ def _free_live_instances() -> None:
             _UNPACK_ROOT.cleanup()
         except OSError:
             pass
-
-
-def release_pythonfmu_libraries() -> int:
-    """Clear the interpreter state of every pythonfmu library loaded in this process; returns how many.
-
-    pythonfmu 0.7.0 frees that state twice at process exit (a C++ static destructor, then its library
-    destructor on the destroyed object), which corrupts the heap. Clearing it before exit makes both
-    no-ops. ambex's status shim does this itself; this covers FMUs that pythonfmu built without it.
-    """
-    try:
-        maps = Path("/proc/self/maps").read_text()
-    except OSError:
-        return 0
-    paths = {line.split(None, 5)[5] for line in maps.splitlines()
-             if len(line.split(None, 5)) == 6 and "/binaries/linux64/" in line and line.rstrip().endswith(".so")}
-    released = 0
-    for path in sorted(paths):
-        try:
-            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-            release = lib.finalizePythonInterpreter
-        except (OSError, AttributeError):
-            continue
-        release()
-        released += 1
-    return released
 
 
 class FmuComponent:

@@ -648,6 +648,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(s);
         return NULL;
     }
+    /* pythonfmu passes on what a model logs while it is constructed only with the next call; a call
+     * that reads nothing delivers it now, at fmi2Instantiate (a warning about a missing package, say). */
+    inner.GetReal(s->inner, NULL, 0, NULL);
     return s;
 }
 

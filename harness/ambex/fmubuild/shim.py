@@ -1,24 +1,22 @@
-"""Build the FMI 2.0 status shim and install it into a pythonfmu FMU.
+"""Every workaround ambex needs for pythonfmu 0.7.0, on the Python side (the C side is fmi2_status_shim.c).
 
-pythonfmu 0.7.0 maps every Python exception to ``fmi2Fatal`` ("unknown
-error") and drops all log messages when the importer instantiates with
-``loggingOn=False``.  ``fmi2_status_shim.c`` (next to this file) wraps the
-pythonfmu library: see the comment at the top of that file for the status
-convention.
-
-Typical use after ``FmuBuilder.build_FMU``::
-
-    install_shim_into_fmu(fmu_path, model_identifier)
+- The status shim (``fmi2_status_shim.c``, see the comment at its top): pythonfmu maps every Python
+  exception to ``fmi2Fatal`` and drops log messages unless the importer asked for debug logging; in a
+  host that is not Python it needs libpython found, a Python started without aborting the host, the
+  interpreter kept until process exit whatever the host unloads, and one thread state per host thread.
+  :func:`install_shim_into_fmu` compiles it and puts it in front of pythonfmu's library.
+- pythonfmu's win64 library cannot get the shim here: :func:`drop_unshimmed_binaries`.
+- pythonfmu's double free at process exit: :func:`release_pythonfmu_libraries` (the shim does it itself).
 """
 from __future__ import annotations
 
-import shutil
 import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
 
 from ..toolchain import CompileError, c_string_literal, compile_c
+from .zips import entry_like, rewrite_zip
 
 SHIM_SOURCE = Path(__file__).with_name("fmi2_status_shim.c")
 LINUX_BINARY_DIR = "binaries/linux64"
@@ -84,19 +82,26 @@ def compile_shim(out_path: Path, libpython: str | None, *, per_call_thread_state
         raise CompileError(f"compile_shim: compiling the FMI status shim failed: {exc}") from None
 
 
-def install_shim_into_fmu(
-    fmu_path: Path,
-    model_identifier: str,
-    libpython: str | None = None,
-) -> Path:
+def model_identifier_of(fmu_path: Path) -> str:
+    """The co-simulation model identifier in the modelDescription of `fmu_path`."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(fmu_path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    return root.find("CoSimulation").get("modelIdentifier")
+
+
+def install_shim_into_fmu(fmu_path: Path, model_identifier: str | None = None, libpython: str | None = None) -> Path:
     """Rewrite ``fmu_path`` in place so the shim fronts pythonfmu's library.
 
     ``binaries/linux64/<id>.so`` is renamed to ``<id>_pythonfmu.so`` and a
     freshly compiled shim becomes ``<id>.so``.  All other entries (including
     the win64 dll) are copied unchanged, in their original order.
-    ``libpython`` defaults to :func:`default_libpython`.
+    ``model_identifier`` defaults to the one in the modelDescription, ``libpython`` to
+    :func:`default_libpython`.
     """
     fmu_path = Path(fmu_path)
+    model_identifier = model_identifier or model_identifier_of(fmu_path)
     lib_name = f"{LINUX_BINARY_DIR}/{model_identifier}.so"
     inner_name = f"{LINUX_BINARY_DIR}/{model_identifier}_pythonfmu.so"
     if libpython is None:
@@ -104,31 +109,53 @@ def install_shim_into_fmu(
 
     with zipfile.ZipFile(fmu_path) as zin:
         names = zin.namelist()
-        if lib_name not in names:
-            raise RuntimeError(f"install_shim_into_fmu: {fmu_path} has no {lib_name}")
-        if inner_name in names:
-            raise RuntimeError(
-                f"install_shim_into_fmu: {fmu_path} already contains {inner_name} "
-                "(shim installed twice?)"
-            )
+    if lib_name not in names:
+        raise RuntimeError(f"install_shim_into_fmu: {fmu_path} has no {lib_name}")
+    if inner_name in names:
+        raise RuntimeError(f"install_shim_into_fmu: {fmu_path} already contains {inner_name} (shim installed twice?)")
 
     with tempfile.TemporaryDirectory(prefix="ambex_shim_") as tmp:
-        tmp_dir = Path(tmp)
-        shim = compile_shim(tmp_dir / f"{model_identifier}.so", libpython)
-        new_fmu = tmp_dir / "new.fmu"
-        with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(new_fmu, "w") as zout:
-            for info in zin.infolist():
-                data = zin.read(info.filename)
-                if info.filename != lib_name:
-                    zout.writestr(info, data)
-                    continue
-                inner_info = zipfile.ZipInfo(inner_name, date_time=info.date_time)
-                inner_info.compress_type = info.compress_type
-                inner_info.external_attr = info.external_attr
-                zout.writestr(inner_info, data)
-                shim_info = zipfile.ZipInfo(lib_name, date_time=info.date_time)
-                shim_info.compress_type = info.compress_type
-                shim_info.external_attr = (0o100755 << 16)
-                zout.writestr(shim_info, shim.read_bytes())
-        shutil.move(str(new_fmu), str(fmu_path))
+        shim = compile_shim(Path(tmp) / f"{model_identifier}.so", libpython).read_bytes()
+
+        def front(info, data):
+            if info.filename != lib_name:
+                return [(info, data)]
+            return [(entry_like(info, inner_name), data), (entry_like(info, lib_name, mode=0o755), shim)]
+
+        rewrite_zip(fmu_path, front)
     return fmu_path
+
+
+def drop_unshimmed_binaries(fmu_path: Path) -> Path:
+    """Remove pythonfmu's win64 library: without the shim it reports every error as fmi2OK."""
+    return rewrite_zip(fmu_path, lambda info, data: [] if info.filename.startswith("binaries/win64/")
+                       else [(info, data)])
+
+
+def release_pythonfmu_libraries() -> int:
+    """Clear the interpreter state of every pythonfmu library loaded in this process; returns how many.
+
+    pythonfmu 0.7.0 frees that state twice at process exit (a C++ static destructor, then its library
+    destructor on the destroyed object), which corrupts the heap. Clearing it before exit makes both
+    no-ops. ambex's status shim does this itself at process exit; this covers FMUs that pythonfmu built
+    without it. Call it only at exit: an instance of such an FMU that is still alive loses its Python.
+    """
+    import ctypes
+    import os
+
+    try:
+        maps = Path("/proc/self/maps").read_text()
+    except OSError:
+        return 0
+    paths = {line.split(None, 5)[5] for line in maps.splitlines()
+             if len(line.split(None, 5)) == 6 and "/binaries/linux64/" in line and line.rstrip().endswith(".so")}
+    released = 0
+    for path in sorted(paths):
+        try:
+            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+            release = lib.finalizePythonInterpreter
+        except (OSError, AttributeError):
+            continue
+        release()
+        released += 1
+    return released
