@@ -7,7 +7,8 @@
  *   real <fmu> <vr> <value>                           a start value (set in initialization mode)
  *   conn <src fmu> <vr> <dst fmu> <vr>                a Real connection (Jacobi: outputs at t feed the
  *                                                     inputs of the step from t)
- *   record <fmu> <vr>                                 print the RMS and the number of distinct values
+ *   record <fmu> <vr>                                 print its RMS and number of distinct values over
+ *                                                     the run's steps
  *   run <stop time> <step size> <threaded 0|1>        initialize and step all FMUs (threaded: the steps
  *                                                     run in a second host thread)
  *   unload <fmu> <steps after>                        free and dlclose it, then step the others on
@@ -203,6 +204,10 @@ static void run(double stop, double h, int threaded) {
     clock_gettime(CLOCK_MONOTONIC, &b);
     printf("STEPPED %ld steps, %ld calls in %.6f s\n", pending_steps, n_calls,
            (double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec));
+    for (i = 0; i < n_records; ++i) /* over the run's steps, before any unloading */
+        printf("RECORD %s %u rms %.17g distinct %ld samples %ld\n", fmus[records[i].fmu].name, records[i].vr,
+               records[i].n ? sqrt(records[i].sum_sq / (double)records[i].n) : 0.0, records[i].distinct,
+               records[i].n);
     fflush(stdout);
 }
 
@@ -222,7 +227,6 @@ static void unload(const char *name, long steps_after) {
 
 int main(void) {
     char line[8192], a[4096], b[4096], c[4096], d[4096];
-    int i;
     while (fgets(line, sizeof line, stdin) != NULL) {
         double x, y;
         int k;
@@ -249,10 +253,6 @@ int main(void) {
             return 2;
         }
     }
-    for (i = 0; i < n_records; ++i)
-        printf("RECORD %s %u rms %.17g distinct %ld samples %ld\n", fmus[records[i].fmu].name, records[i].vr,
-               records[i].n ? sqrt(records[i].sum_sq / (double)records[i].n) : 0.0, records[i].distinct,
-               records[i].n);
     printf("DONE\n");
     fflush(stdout);
     return 0;
