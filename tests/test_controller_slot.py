@@ -2,14 +2,17 @@
 LinearTransformation, optional sensor connections, bad mappings refused before t = 0, the saved system."""
 from __future__ import annotations
 
+import re
 import zipfile
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from ambex import load_system
+from ambex import IncompatibleComponent, load_system
 from ambex.bearing.systems import write_default_ssp
 from ambex.cli import main as ambex
+from ambex.engine.execution import Execution
 from ambex.engine.run import run_system
 from ambex.engine.ssp import read_system
 
@@ -198,3 +201,29 @@ def test_ambex_connect_writes_the_mapped_system_without_running_it(ssp, controll
                   str(tmp_path / "open.ssp")]) == 2  # nothing drives v_meas: refused, nothing written
     err = capsys.readouterr().err.strip().splitlines()
     assert "BiasCurrent.v_meas" in err[-1] and not (tmp_path / "open.ssp").exists()
+
+
+def test_a_scale_mismatch_without_transformation_is_refused_with_the_factor_or_converted_as_ssp_says(
+        ssp, controllers, tmp_path):
+    """Built by hand (Python), a connection mA -> A without a LinearTransformation is refused, naming the factor
+    to put on it; read from an SSD whose connection does not suppress unit conversion, SSP's own rule applies
+    and the reader converts by the units' factor."""
+    sim = load_system(ssp)
+    sim.replace("BiasCurrent", controllers["milli"], {"i1": "coil_top", "i2": "coil_bot", "dx": "x_meas",
+                                                      "v_dx": "v_meas"})
+    bare = replace(sim.system, connections=[replace(c, transformation=None) for c in sim.system.connections])
+    with pytest.raises(IncompatibleComponent, match=r"unit 'mA' of BiasCurrent\.coil_top does not match unit 'A'"
+                                                    r" of AmbActuator\.i1; they differ by a scale only: put an SSP "
+                                                    r"LinearTransformation factor = 0\.001"):
+        Execution(bare)
+
+    saved = sim.save_ssp(tmp_path / "milli.ssp")
+    folder = tmp_path / "plain"
+    with zipfile.ZipFile(saved) as z:
+        z.extractall(folder)
+    ssd = (folder / "SystemStructure.ssd").read_text()
+    ssd = re.sub(r'\s*<ssc:LinearTransformation [^>]*/>', "", ssd).replace(' suppressUnitConversion="true"', "")
+    (folder / "SystemStructure.ssd").write_text(ssd)
+    factors = {(c.src_var, c.dst_var): c.transformation.factor
+               for c in read_system(folder).connections if c.transformation}
+    assert factors == {("coil_top", "i1"): 1e-3, ("coil_bot", "i2"): 1e-3, ("dx_sp", "x_meas"): 1e3}
