@@ -4,6 +4,7 @@
     sim = ambex.load_system("build/fmus/ambex.ssp")
     sim.set("BiasCurrent.i_bias", 0.5)
     sim.replace("BiasCurrent", "my_controller.fmu")   # checked against the connections now
+    sim.replace("BiasCurrent", "ctrl.fmu", {"i1": "coil_top", "dx": "x_meas"})   # its own names mapped in
     res = sim.run(stop_time=1.2, step_size=5e-5, algorithm="gauss-seidel")
     a = res["BearingPedestal.a_y_p"]                  # numpy array, one value per step
 """
