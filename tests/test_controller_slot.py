@@ -227,3 +227,20 @@ def test_a_scale_mismatch_without_transformation_is_refused_with_the_factor_or_c
     factors = {(c.src_var, c.dst_var): c.transformation.factor
                for c in read_system(folder).connections if c.transformation}
     assert factors == {("coil_top", "i1"): 1e-3, ("coil_bot", "i2"): 1e-3, ("dx_sp", "x_meas"): 1e3}
+
+
+def test_transformations_on_held_routes_of_the_coupled_algorithm_agree_in_both_loops(fmu_dir):
+    """The split plant's bearing force into the pedestal through an identity LinearTransformation: the coupled
+    algorithm's trapezoidal hold applies it (OP_MEAN_LINEAR in C), with the numbers of the plain route."""
+    from ambex.bearing.systems import split_system
+    from ambex.engine.structure import LinearTransformation
+
+    plain = split_system(fmu_dir)
+    identity = replace(plain, connections=[replace(c, transformation=LinearTransformation(1.0, 0.0))
+                                           if c.dst == "Pedestal" else c for c in plain.connections])
+    rec = ["Pedestal.a_y_p", "Bearing.F_by"]
+    fast = run_system(identity, stop_time=0.005, algorithm="coupled", record=rec)
+    slow = run_system(identity, stop_time=0.005, algorithm="coupled", record=rec, native=False)
+    assert fast.metadata["executor"] == "native" and slow.metadata["executor"] == "python"
+    np.testing.assert_array_equal(fast.data, slow.data)
+    np.testing.assert_array_equal(fast.data, run_system(plain, stop_time=0.005, algorithm="coupled", record=rec).data)
