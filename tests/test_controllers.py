@@ -196,3 +196,18 @@ def test_pd_current_law_is_the_differential_scheme_with_the_limit_on_the_control
     assert differential_currents(1.0, ic, 2.0) == pytest.approx((1.04, 0.96, 0.04), rel=1e-12)
     assert differential_currents(1.0, 5.0, 1.3) == pytest.approx((1.3, 0.7, 0.3), rel=1e-12)  # room 0.3 A above
     assert differential_currents(0.4, -5.0, 2.0) == pytest.approx((0.0, 0.8, -0.4), abs=1e-15)  # no negative coil
+
+
+def test_sweep_frequency_rises_linearly_and_its_phase_is_continuous():
+    """The sweep's instantaneous frequency (from zero crossings) follows f0 + (f1 - f0) t / T, then holds f1."""
+    from ambex_model.control import sine_sweep
+    f0, f1, T = 20.0, 400.0, 1.0
+    t = np.arange(0.0, 1.5, 2e-5)
+    x = np.array([sine_sweep(v, 1.0, f0, f1, T) for v in t])
+    up = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
+    tc = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])  # upward zero crossings, interpolated
+    f_measured = 1.0 / np.diff(tc)
+    f_expected = np.where(tc[:-1] < T, f0 + (f1 - f0) * (0.5 * (tc[:-1] + tc[1:])) / T, f1)
+    inside = (tc[1:] < T - 0.01) | (tc[:-1] > T + 0.01)  # periods not straddling the end of the sweep
+    np.testing.assert_allclose(f_measured[inside], f_expected[inside], rtol=2e-3)
+    assert sine_sweep(T - 1e-12, 1.0, f0, f1, T) == pytest.approx(sine_sweep(T + 1e-12, 1.0, f0, f1, T), abs=1e-6)
