@@ -74,7 +74,6 @@ from .structure import Component, Connection, DefaultExperiment, SystemStructure
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 AMBEX_NS = "urn:com.ambex:ssp-annotations:1.0"
 # OMSimulator's namespace is the address of its schema (schema/oms.xsd, targetNamespace).
