@@ -40,3 +40,28 @@ class {name}(Fmi2Slave):
         if t >= self.fail_at - 1e-12:  # the step that starts at fail_at fails
             self.fail("test failure requested by fail_at = %r s" % self.fail_at)
 '''
+
+
+# Reports the Python thread state its calls run in (ctypes.pythonapi: the process's libpython, in any host).
+THREAD_STATE_PROBE = '''
+import ctypes
+
+from ambex_fmukit import Fmi2Slave
+
+_api = ctypes.pythonapi
+_api.PyThreadState_Get.restype = ctypes.c_void_p
+_api.PyThreadState_GetID.restype = ctypes.c_uint64
+_api.PyThreadState_GetID.argtypes = [ctypes.c_void_p]
+
+
+class ThreadStateProbe(Fmi2Slave):
+    model_description = "Test FMU: reports the Python thread state its calls run in"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.output("thread_state_id", "PyThreadState_GetID of the state running this call", "1",
+                    getter=lambda: float(_api.PyThreadState_GetID(_api.PyThreadState_Get())))
+
+    def step(self, t, h):
+        pass
+'''

@@ -24,7 +24,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 from fmi2_c_host import build_host, python_env, run_host, script, unpack  # noqa: E402
-from fmu_factory import build_test_fmu  # noqa: E402
+from fmu_factory import THREAD_STATE_PROBE, build_test_fmu  # noqa: E402
 from venvs import make_venv  # noqa: E402
 
 from ambex.fmubuild.shim import compile_shim, default_libpython  # noqa: E402
@@ -82,28 +82,6 @@ def test_c_host_unloads_the_fmus_in_any_order(host, paper_system, ambex_rms, ord
     assert rms > 1.0  # m/s^2: the dent excites the pedestal (not a run of zeros)
 
 
-THREAD_STATE_PROBE = '''
-import ctypes
-
-from ambex_fmukit import Fmi2Slave
-
-_api = ctypes.pythonapi
-_api.PyThreadState_Get.restype = ctypes.c_void_p
-_api.PyThreadState_GetID.restype = ctypes.c_uint64
-_api.PyThreadState_GetID.argtypes = [ctypes.c_void_p]
-
-
-class ThreadStateProbe(Fmi2Slave):
-    model_description = "Test FMU: reports the Python thread state its calls run in"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.output("thread_state_id", "PyThreadState_GetID of the state running this call", "1",
-                    getter=lambda: float(_api.PyThreadState_GetID(_api.PyThreadState_Get())))
-
-    def step(self, t, h):
-        pass
-'''
 PROBE_STEPS = 40
 
 

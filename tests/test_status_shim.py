@@ -1,5 +1,8 @@
 """Tests for the FMI 2.0 status shim (harness/ambex/fmubuild/fmi2_status_shim.c).
 
+Its behaviour in hosts (unloading, thread states, bad environments) is tested in
+test_python_runtime_in_hosts.py.
+
 A tiny pythonfmu FMU is built from the slave below, the shim is installed
 into a copy of it, and both are driven through fmpy with a recording logger
 and ``loggingOn=False``.
@@ -555,11 +558,8 @@ def test_c_host_with_libpython_runs_the_fmu(fmus, c_host, tmp_path):
         PYTHONPATH=os.pathsep.join(p for p in sys.path if p.endswith("site-packages")),
     )
     proc = _run_host(c_host, unzip, guid, env)
-    if proc.returncode != 0 and "DONE" not in proc.stdout:
-        pytest.skip(
-            f"embedding Python in a C host failed here (rc={proc.returncode}):\n"
-            f"{proc.stdout}\n{proc.stderr}"
-        )
+    # The shim starts Python itself and reports what it cannot do: a failure here is a failure.
+    assert proc.returncode == 0 and "DONE" in proc.stdout, proc.stdout + proc.stderr
     out = proc.stdout
     assert "Y 1\n" in out, out
     assert "SETNAN 3" in out
