@@ -56,12 +56,12 @@ def main(argv=None) -> int:
             probe = unpack("ThreadStateProbe", probe_fmu, tmp / label)
             shim_variant(probe, per_call)
             probe_script = script([probe], record=["ThreadStateProbe.thread_state_id"], stop_time=args.steps * 0.1,
-                                  step_size=0.1, threaded=True)
+                                  step_size=0.1, threads=1)
             fmus = [unpack(c.name, c.fmu_path, tmp / label) for c in system.components]
             for fmu in fmus:
                 shim_variant(fmu, per_call)
             paper_script = script(fmus, starts={c.name: c.parameters for c in system.components},
-                                  connections=DEFAULT_CONNECTIONS, stop_time=0.01, step_size=5e-5, threaded=True)
+                                  connections=DEFAULT_CONNECTIONS, stop_time=0.01, step_size=5e-5, threads=1)
             per_call_us, per_step_ms, states = [], [], None
             for _ in range(args.repeats):
                 run = run_host(host, probe_script, env)

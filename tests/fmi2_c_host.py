@@ -43,9 +43,10 @@ def unpack(name: str, fmu: Path, where: Path) -> HostFmu:
 
 
 def script(fmus: list[HostFmu], *, starts: dict[str, dict[str, float]] = {}, connections=(), record=(),
-           stop_time: float, step_size: float, threaded: bool = False, unload=()) -> str:
+           stop_time: float, step_size: float, threads: int = 0, unload=()) -> str:
     """The host's stdin: `connections` as ("A.y", "B.u") pairs, `record` as "A.y", `unload` as
-    (name, steps to run on after it) in order."""
+    (name, steps to run on after it) in order; `threads` 0 steps in the main thread, n > 0 in n host
+    threads one after the other."""
     by_name = {f.name: f for f in fmus}
 
     def ref(dotted: str) -> tuple[str, int]:
@@ -57,7 +58,7 @@ def script(fmus: list[HostFmu], *, starts: dict[str, dict[str, float]] = {}, con
               for var, value in values.items()]
     lines += ["conn %s %d %s %d" % (*ref(src), *ref(dst)) for src, dst in connections]
     lines += ["record %s %d" % ref(name) for name in record]
-    lines.append(f"run {stop_time!r} {step_size!r} {int(threaded)}")
+    lines.append(f"run {stop_time!r} {step_size!r} {int(threads)}")
     lines += [f"unload {name} {steps}" for name, steps in unload]
     lines.append("end")
     return "\n".join(lines) + "\n"

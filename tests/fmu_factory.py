@@ -52,6 +52,16 @@ _api = ctypes.pythonapi
 _api.PyThreadState_Get.restype = ctypes.c_void_p
 _api.PyThreadState_GetID.restype = ctypes.c_uint64
 _api.PyThreadState_GetID.argtypes = [ctypes.c_void_p]
+for _name in ("PyInterpreterState_Get", "PyInterpreterState_ThreadHead", "PyThreadState_Next"):
+    getattr(_api, _name).restype = ctypes.c_void_p
+_api.PyInterpreterState_ThreadHead.argtypes = _api.PyThreadState_Next.argtypes = [ctypes.c_void_p]
+
+
+def _thread_states_alive():
+    n, ts = 0, _api.PyInterpreterState_ThreadHead(_api.PyInterpreterState_Get())
+    while ts:
+        n, ts = n + 1, _api.PyThreadState_Next(ts)
+    return n
 
 
 class ThreadStateProbe(Fmi2Slave):
@@ -61,6 +71,8 @@ class ThreadStateProbe(Fmi2Slave):
         super().__init__(**kwargs)
         self.output("thread_state_id", "PyThreadState_GetID of the state running this call", "1",
                     getter=lambda: float(_api.PyThreadState_GetID(_api.PyThreadState_Get())))
+        self.output("thread_states_alive", "Number of thread states of the interpreter", "1",
+                    getter=lambda: float(_thread_states_alive()))
 
     def step(self, t, h):
         pass

@@ -90,30 +90,39 @@ def probe_fmu(tmp_path_factory):
     return build_test_fmu(THREAD_STATE_PROBE, "ThreadStateProbe", tmp_path_factory.mktemp("probe"))
 
 
-def _probe_ids(host, probe_fmu, where: Path, threaded: bool, per_call: bool) -> tuple[int, int]:
+def _probe(host, probe_fmu, where: Path, threads: int, per_call: bool) -> dict[str, tuple[float, int]]:
+    """{output: (rms, distinct values)} of the probe over PROBE_STEPS steps run in `threads` host threads."""
     fmu = unpack("ThreadStateProbe", probe_fmu, where)
     if per_call:
         compile_shim(fmu.unzip_dir / "binaries/linux64/ThreadStateProbe.so", default_libpython(),
                      per_call_thread_state=True)
-    run = run_host(host, script([fmu], record=["ThreadStateProbe.thread_state_id"], stop_time=PROBE_STEPS * 0.1,
-                                step_size=0.1, threaded=threaded), python_env())
+    outputs = ["thread_state_id", "thread_states_alive"]
+    run = run_host(host, script([fmu], record=[f"ThreadStateProbe.{name}" for name in outputs],
+                                stop_time=PROBE_STEPS * 0.1, step_size=0.1, threads=threads), python_env())
     assert run.returncode == 0, run.stdout + run.stderr
-    [(_, distinct)] = run.records().values()
-    samples = int(run.stdout.split("samples ")[1].split()[0])
-    return distinct, samples
+    assert f"samples {PROBE_STEPS}" in run.stdout
+    records = run.records()
+    return {name: records[("ThreadStateProbe", fmu.vr[name])] for name in outputs}
 
 
-@pytest.mark.parametrize("threaded", [False, True], ids=["main-thread", "second-thread"])
-def test_one_python_thread_state_per_host_thread(host, probe_fmu, tmp_path, threaded):
-    distinct, samples = _probe_ids(host, probe_fmu, tmp_path, threaded, per_call=False)
-    assert samples == PROBE_STEPS
-    assert distinct == 1  # every getReal of every step ran in the same thread state
+@pytest.mark.parametrize("threads", [0, 1], ids=["main-thread", "second-thread"])
+def test_one_python_thread_state_per_host_thread(host, probe_fmu, tmp_path, threads):
+    got = _probe(host, probe_fmu, tmp_path, threads, per_call=False)
+    assert got["thread_state_id"][1] == 1  # every getReal of every step ran in the same thread state
+    # The interpreter's states: the initializing (main) thread's, and the stepping thread's if another.
+    assert got["thread_states_alive"] == (1.0 + threads, 1)
+
+
+def test_states_of_exited_host_threads_are_deleted(host, probe_fmu, tmp_path):
+    got = _probe(host, probe_fmu, tmp_path, 10, per_call=False)
+    assert got["thread_state_id"][1] == 10  # one state per host thread
+    assert got["thread_states_alive"] == (2.0, 1)  # main + the running thread: the exited ones are gone
 
 
 def test_per_call_thread_states_are_what_the_shim_removes(host, probe_fmu, tmp_path):
     # pythonfmu's own Ensure/Release in a host thread without a Python thread state: a new one each call.
-    distinct, samples = _probe_ids(host, probe_fmu, tmp_path, threaded=True, per_call=True)
-    assert distinct == samples == PROBE_STEPS
+    got = _probe(host, probe_fmu, tmp_path, 1, per_call=True)
+    assert got["thread_state_id"][1] == PROBE_STEPS
 
 
 # --------------------------------------------------------------------------------------------- bad environments

@@ -9,8 +9,9 @@
  *                                                     inputs of the step from t)
  *   record <fmu> <vr>                                 print its RMS and number of distinct values over
  *                                                     the run's steps
- *   run <stop time> <step size> <threaded 0|1>        initialize and step all FMUs (threaded: the steps
- *                                                     run in a second host thread)
+ *   run <stop time> <step size> <threads>             initialize and step all FMUs (threads 0: in the
+ *                                                     main thread; n > 0: in n host threads started one
+ *                                                     after the other, each running its share of steps)
  *   unload <fmu> <steps after>                        free and dlclose it, then step the others on
  *   end
  * Exit status: 0 ok, 2 bad script or missing symbol, 3 an FMI call failed (status > fmi2Warning).
@@ -175,7 +176,7 @@ static void *stepper(void *arg) {
     return NULL;
 }
 
-static void run(double stop, double h, int threaded) {
+static void run(double stop, double h, int threads) {
     int i;
     struct timespec a, b;
     h_step = h;
@@ -194,10 +195,17 @@ static void run(double stop, double h, int threaded) {
     pending_steps = (long)floor(stop / h + 0.5);
     n_calls = 0;
     clock_gettime(CLOCK_MONOTONIC, &a);
-    if (threaded) {
-        pthread_t th;
-        pthread_create(&th, NULL, stepper, NULL);
-        pthread_join(th, NULL);
+    if (threads > 0) { /* one thread after the other, each running its share of the steps */
+        long total = pending_steps, done = 0;
+        int k;
+        for (k = 0; k < threads; ++k) {
+            pthread_t th;
+            pending_steps = (total - done) / (threads - k);
+            done += pending_steps;
+            pthread_create(&th, NULL, stepper, NULL);
+            pthread_join(th, NULL);
+        }
+        pending_steps = total;
     } else {
         step_all(pending_steps);
     }

@@ -29,8 +29,8 @@
  * 3. One Python thread state per host thread.  pythonfmu wraps every FMI call in PyGILState_Ensure/
  *    Release, which in a thread without a Python thread state creates one and destroys it again, each
  *    call.  Before forwarding, the shim gives such a thread a lasting thread state (created once, GIL
- *    released) so pythonfmu's Ensure/Release only take and drop the GIL; it is deleted when the thread
- *    exits.  Threads that already have one (Python hosts) are left alone.
+ *    released) so pythonfmu's Ensure/Release only take and drop the GIL; after the thread exits, the
+ *    next new thread deletes it.  Threads that already have one (Python hosts) are left alone.
  *
  * 4. Logging: the inner instance is always created with loggingOn = fmi2True and a callback struct
  *    owned by the shim.  The shim logger
@@ -280,7 +280,9 @@ static struct {
     void (*RestoreThread)(void *);
     int (*RunSimpleString)(const char *);
     void (*ClearThreadState)(void *);
+    void (*DeleteThreadState)(void *);
     void (*DeleteCurrentThreadState)(void);
+    void *(*GetCurrentThreadState)(void);
 } py;
 
 static pthread_key_t thread_state_key;
@@ -289,18 +291,41 @@ static pthread_once_t thread_state_once = PTHREAD_ONCE_INIT;
 static char foreign_thread_state;
 
 /* At thread exit: delete the lasting thread state the shim made for this thread. */
-static void drop_thread_state(void *tstate) {
-    if (tstate == NULL || tstate == &foreign_thread_state || !py.ready || !py.IsInitialized())
+/* Thread states of host threads that exited, deleted by the next thread that takes the GIL here.
+ * Not deleted at thread exit itself: that needs the GIL, and a host may hold it while it joins its
+ * worker threads (a deadlock). A full list only leaks the states beyond it. */
+#define GRAVEYARD_SIZE 256
+static pthread_mutex_t graveyard_lock = PTHREAD_MUTEX_INITIALIZER;
+static void *graveyard[GRAVEYARD_SIZE];
+static size_t graveyard_count;
+
+static void bury_thread_state(void *tstate) {
+    if (tstate == NULL || tstate == &foreign_thread_state)
         return;
-    /* Not PyGILState_Release: by now glibc has cleared Python's own thread-specific slot, which
-     * Release insists on. Clear and delete the state directly (this also releases the GIL). */
-    py.RestoreThread(tstate);
-    py.ClearThreadState(tstate);
-    py.DeleteCurrentThreadState();
+    pthread_mutex_lock(&graveyard_lock);
+    if (graveyard_count < GRAVEYARD_SIZE)
+        graveyard[graveyard_count++] = tstate;
+    pthread_mutex_unlock(&graveyard_lock);
+}
+
+/* Called holding the GIL with a fresh thread state from PyGILState_Ensure: delete the states of the
+ * threads that exited. Returns whether it did; the caller's state must then be replaced, because from
+ * Python 3.12 on deleting another thread's state also clears the calling thread's PyGILState slot. */
+static int empty_graveyard(void) {
+    int any;
+    pthread_mutex_lock(&graveyard_lock);
+    any = graveyard_count > 0;
+    while (graveyard_count > 0) {
+        void *tstate = graveyard[--graveyard_count];
+        py.ClearThreadState(tstate);
+        py.DeleteThreadState(tstate);
+    }
+    pthread_mutex_unlock(&graveyard_lock);
+    return any;
 }
 
 static void make_thread_state_key(void) {
-    pthread_key_create(&thread_state_key, drop_thread_state);
+    pthread_key_create(&thread_state_key, bury_thread_state);
 }
 
 /* Give the calling thread a Python thread state that lasts until the thread exits (see 3. above). */
@@ -316,6 +341,11 @@ static void ensure_thread_state(void) {
     return;
 #endif
     py.GILStateEnsure(); /* creates the thread state and takes the GIL */
+    if (empty_graveyard()) {
+        py.ClearThreadState(py.GetCurrentThreadState());
+        py.DeleteCurrentThreadState(); /* releases the GIL */
+        py.GILStateEnsure();
+    }
     tstate = py.SaveThread(); /* drops the GIL, keeps the state (PyGILState count 1) */
     pthread_setspecific(thread_state_key, tstate);
 }
@@ -469,8 +499,11 @@ static int ensure_python(void) {
     py.RestoreThread = (void (*)(void *))python_symbol("PyEval_RestoreThread");
     py.RunSimpleString = (int (*)(const char *))python_symbol("PyRun_SimpleString");
     py.ClearThreadState = (void (*)(void *))python_symbol("PyThreadState_Clear");
+    py.DeleteThreadState = (void (*)(void *))python_symbol("PyThreadState_Delete");
     py.DeleteCurrentThreadState = (void (*)(void))python_symbol("PyThreadState_DeleteCurrent");
-    if (!py.ClearThreadState || !py.DeleteCurrentThreadState || !py.IsInitialized || !py.GetThisThreadState || !py.GILStateEnsure || !py.GILStateRelease ||
+    py.GetCurrentThreadState = (void *(*)(void))python_symbol("PyThreadState_Get");
+    if (!py.ClearThreadState || !py.DeleteThreadState || !py.DeleteCurrentThreadState ||
+        !py.GetCurrentThreadState || !py.IsInitialized || !py.GetThisThreadState || !py.GILStateEnsure || !py.GILStateRelease ||
         !py.SaveThread || !py.RestoreThread || !py.RunSimpleString)
         return 0;
     if (!py.IsInitialized() && !start_python())
