@@ -45,6 +45,7 @@ from ambex.fmubuild.shim import (  # noqa: E402
     default_libpython,
     install_shim_into_fmu,
 )
+from ambex.toolchain import compile_c  # noqa: E402
 
 pytestmark = pytest.mark.skipif(
     not sys.platform.startswith("linux"), reason="the shim is built for linux64 only"
@@ -111,8 +112,6 @@ INNER_LIB = f"binaries/linux64/{MODEL_ID}_pythonfmu.so"
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     """(plain_fmu, shimmed_fmu) built from SLAVE_SOURCE."""
-    if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is None:
-        pytest.skip("no C compiler")
     root = tmp_path_factory.mktemp("shim_fmu")
     src = root / "src"
     src.mkdir()
@@ -333,9 +332,7 @@ def test_incomplete_pythonfmu_library_fails_cleanly(fmus, tmp_path):
     d.mkdir()
     shutil.copy2(tmp_path / "u" / LIB, d / "Partial.so")
     (d / "fake.c").write_text('const char *fmi2GetVersion(void) { return "2.0"; }\n')
-    cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
-    subprocess.run([cc, "-shared", "-fPIC", "-o", str(d / "Partial_pythonfmu.so"),
-                    str(d / "fake.c")], check=True)
+    compile_c([d / "fake.c"], d / "Partial_pythonfmu.so")
     rec = Recorder()
     assert _raw_instantiate(d / "Partial.so", rec) is None
     [(status, _, msg)] = rec.messages
@@ -501,18 +498,9 @@ int main(int argc, char **argv) {
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory):
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        pytest.skip("no C compiler")
     d = tmp_path_factory.mktemp("c_host")
     (d / "host.c").write_text(C_HOST)
-    proc = subprocess.run(
-        [cc, "-O0", "-o", str(d / "host"), str(d / "host.c"), "-ldl"],
-        capture_output=True, text=True,
-    )
-    if proc.returncode != 0:
-        pytest.skip(f"cannot build C host: {proc.stderr}")
-    return d / "host"
+    return compile_c([d / "host.c"], d / "host", shared=False, flags=["-O0"], link=["-ldl"])
 
 
 def _host_env(**extra):
