@@ -7,8 +7,9 @@ from pathlib import Path
 _COUNTER = itertools.count(1)
 
 
-def build_test_fmu(script: str, class_name: str, out_dir: Path) -> Path:
-    """Build `script` (defining `class <class_name>(Fmi2Slave)`) into `out_dir/<class_name>.fmu`.
+def build_test_fmu(script: str, class_name: str, out_dir: Path, packages=None) -> Path:
+    """Build `script` (defining `class <class_name>(Fmi2Slave)`) into `out_dir/<class_name>.fmu`, bundling
+    `packages` (default: those of the shipped FMUs).
 
     The module gets a name unique in this process: pythonfmu FMUs share one interpreter and sys.modules.
     """
@@ -19,7 +20,7 @@ def build_test_fmu(script: str, class_name: str, out_dir: Path) -> Path:
     src.mkdir(parents=True)
     script_path = src / f"ambex_test_{class_name.lower()}_{next(_COUNTER)}.py"
     script_path.write_text(script)
-    return build_fmu(script_path, out_dir, packages=bundled_packages())
+    return build_fmu(script_path, out_dir, packages=bundled_packages() if packages is None else packages)
 
 
 CONSTANT_CURRENT = '''

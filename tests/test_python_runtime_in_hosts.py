@@ -298,3 +298,46 @@ def test_without_numba_instantiate_warns_and_the_description_says_so(fmu_paths, 
     warning = [i for i, line in enumerate(lines) if line.startswith("[WARNING]") and "numba>=" in line]
     assert warning and warning[0] < lines.index("INSTANTIATED")  # logged during fmi2Instantiate
     assert "plain Python" in lines[warning[0]] and lines[-1] == "STEPPED"
+
+
+GRAVITY_PROBE = '''
+from ambex_fmukit import Fmi2Slave
+from ambex_model.parameters import PLANT_DEFAULTS
+
+
+class {name}(Fmi2Slave):
+    model_description = "Test FMU: the gravity its bundled physics package defines"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.output("g", "PLANT_DEFAULTS['g'] of the bundled ambex_model", "m/s2",
+                    getter=lambda: PLANT_DEFAULTS["g"])
+
+    def step(self, t, h):
+        pass
+'''
+
+
+def test_fmus_of_different_builds_keep_their_own_physics(open_fmu, tmp_path):
+    """Two builds whose physics differ (standard gravity, and a copy of the package on the Moon) in one
+    process: each FMU computes with its own. Sharing a package name, the second would get the first's."""
+    import shutil
+
+    import ambex_fmukit
+    import ambex_model
+    from ambex_model.parameters import STANDARD_GRAVITY
+
+    moon = tmp_path / "moon" / "ambex_model"
+    shutil.copytree(Path(ambex_model.__file__).parent, moon, ignore=shutil.ignore_patterns("__pycache__"))
+    parameters = moon / "parameters.py"
+    text = parameters.read_text()
+    assert text.count('"g": STANDARD_GRAVITY,') == 1
+    parameters.write_text(text.replace('"g": STANDARD_GRAVITY,', '"g": 1.62,'))  # m/s2 on the Moon
+    kit = Path(ambex_fmukit.__file__).parent
+    earth = build_test_fmu(GRAVITY_PROBE.format(name="EarthProbe"), "EarthProbe", tmp_path / "earth")
+    lunar = build_test_fmu(GRAVITY_PROBE.format(name="MoonProbe"), "MoonProbe", tmp_path / "lunar",
+                           packages=[moon, kit])
+    first, second = open_fmu(earth), open_fmu(lunar)
+    assert first.get("g") == STANDARD_GRAVITY == 9.81
+    assert second.get("g") == 1.62
+    assert open_fmu(earth).get("g") == STANDARD_GRAVITY  # and the first build is still itself
