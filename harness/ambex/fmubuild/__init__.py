@@ -1,1 +1,3 @@
-"""Build-time tools for FMUs: the pythonfmu status shim and its C source. Never bundled into an FMU."""
+"""FMU build tools, never bundled into an FMU: the one FMU builder (builder.py), pythonfmu's workarounds
+with the C status shim (shim.py, fmi2_status_shim.c; the engine uses their exit-time clean-up), and the
+zip rewriting they share (zips.py)."""
