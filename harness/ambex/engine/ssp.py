@@ -25,9 +25,9 @@ as ``ssc:Annotation type="org.openmodelica"`` with ``<oms:Annotations><oms:Simul
 prefixes and only from the *first* ``ssc:Annotation`` of the System, and refuses a System without it;
 its system and component names must match ``[A-Za-z][A-Za-z0-9_]*`` (checked when writing).
 
-Parameter values: every component's ``ssv:ParameterSet`` has the same name, :data:`PARAMETER_SET`,
-because ecos applies only the set named at initialization (``ecos simulate --parameterSet default``),
-and a set of that name across all components.
+Parameter values: every component's ``ssv:ParameterSet`` has the same name, :data:`PARAMETER_SET`:
+ecos applies only the sets of the name given at initialization (``ecos simulate --parameterSet default``),
+none without one.
 
 Units: a connector's unit is the FMU variable's, defined in ``ssd:Units`` by the FMU's own
 ``UnitDefinitions``.  A unit the FMU declares without a ``BaseUnit`` (FMI 2.0 allows that; SSP 1.0 needs
