@@ -17,8 +17,9 @@ What ecos does:
   libcosim: the counterpart in ambex is the ``jacobi-classic`` algorithm.
 * Parameter values are applied only from the ``ssv:ParameterSet`` named at ``init`` (``--parameterSet`` on
   the command line); without a name none is applied.
-* The CSV writer records the initialized state, then one row per step; a variable it cannot find is only
-  a warning in its log, so the columns are checked here.
+* The CSV writer records the initialized state, then one row per step, with 6 decimals (a displacement in
+  metres of a few micrometres is 0.000001); a variable it cannot find is only a warning in its log, so the
+  columns are checked here. The API runner reads the values with ``get_real`` instead, at full precision.
 * The command line steps while ``t + h <= stopTime`` with ``t`` summed step by step: the stop time is passed
   half a step late so that rounding cannot drop the last step.
 """
@@ -205,11 +206,11 @@ def run_ecos_cli(path: Path | str, stop_time: float, step_size: float, record: S
 
 
 def run_ecos_api(ssp_path: Path | str, stop_time: float, step_size: float, record: Sequence[tuple[str, str]],
-                 *, start_time: float = 0.0, parameter_set: str | None = None,
-                 csv_path: Path | str | None = None) -> dict[str, np.ndarray]:
-    """Run an ``.ssp`` with ecos's Python API in this process (``EcosSimulation``, its CSV writer).
+                 *, start_time: float = 0.0, parameter_set: str | None = None) -> dict[str, np.ndarray]:
+    """Run an ``.ssp`` with ecos's Python API in this process (``EcosSimulation``).
 
-    Returns the recorded variables at every communication point. ``csv_path`` keeps ecos's CSV file.
+    Returns the recorded variables (Real) at every communication point, read with ``get_real`` after
+    initialization and after each step, at full precision (ecos's CSV writer keeps 6 decimals).
     """
     ssp_path = Path(ssp_path).resolve()
     if not ssp_path.exists():
@@ -217,19 +218,28 @@ def run_ecos_api(ssp_path: Path | str, stop_time: float, step_size: float, recor
     n = _n_steps(start_time, stop_time, step_size)
     ecospy = _load_ecospy()
     ecospy.EcosLib.set_log_level("warn")
-    with tempfile.TemporaryDirectory(prefix="ambex-ecos-") as tmp:
-        csv = Path(csv_path) if csv_path is not None else Path(tmp) / "results.csv"
-        try:
-            sim = ecospy.EcosSimulation(step_size=step_size, ssp_path=str(ssp_path))
-        except Exception as e:
-            raise EcosError(f"ecos could not load {ssp_path}: {e}") from e
-        try:
-            sim.add_csv_writer(str(csv), identifiers=_identifiers(record))
-            if not sim.init(start_time, parameter_set):
-                raise EcosError(f"ecos could not initialize {ssp_path.name}: "
-                                f"{ecospy.EcosLib.get_last_error()}")
-            sim.step(n)
-            sim.terminate()
-        finally:
-            sim.free()
-        return read_ecos_csv(csv, record)
+    ids = _identifiers(record)
+    values = np.empty((n + 1, len(ids)))
+    times = np.empty(n + 1)
+    try:
+        sim = ecospy.EcosSimulation(step_size=step_size, ssp_path=str(ssp_path))
+    except Exception as e:
+        raise EcosError(f"ecos could not load {ssp_path}: {e}") from e
+    try:
+        if not sim.init(start_time, parameter_set):
+            raise EcosError(f"ecos could not initialize {ssp_path.name}: {ecospy.EcosLib.get_last_error()}")
+        for k in range(n + 1):
+            if k:
+                sim.step(1)
+            times[k] = sim.get_time()
+            try:
+                values[k] = [sim.get_real(i) for i in ids]
+            except Exception as e:  # ecospy raises a bare Exception with ecos's message
+                raise EcosError(f"ecos: {e}") from e
+        sim.terminate()
+    finally:
+        sim.free()
+    out = {"time": times}
+    for j, (comp, var) in enumerate(record):
+        out[f"{comp}.{var}"] = values[:, j]
+    return out
