@@ -17,6 +17,9 @@ import ambex_model
 
 # fmu_src/ of a checkout, or site-packages of an install: the wrapper scripts sit next to ambex_model.
 FMU_SRC = Path(ambex_model.__file__).resolve().parents[1]
+# The distributions an FMU needs at run time; their version specifiers come from pyproject.toml.
+FMU_REQUIRED = ("numpy",)
+FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-25x slower"}
 
 
 def source_checkout() -> Path | None:
@@ -28,11 +31,6 @@ def source_checkout() -> Path | None:
 def default_out_dir() -> Path:
     """build/fmus of the checkout, or of the current directory when installed (see the module docstring)."""
     return (source_checkout() or Path.cwd()) / "build" / "fmus"
-
-
-# The distributions an FMU needs at run time; their version specifiers come from pyproject.toml.
-FMU_REQUIRED = ("numpy",)
-FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-25x slower"}
 
 
 @dataclass(frozen=True)
