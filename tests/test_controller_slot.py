@@ -244,3 +244,17 @@ def test_transformations_on_held_routes_of_the_coupled_algorithm_agree_in_both_l
     assert fast.metadata["executor"] == "native" and slow.metadata["executor"] == "python"
     np.testing.assert_array_equal(fast.data, slow.data)
     np.testing.assert_array_equal(fast.data, run_system(plain, stop_time=0.005, algorithm="coupled", record=rec).data)
+
+
+def test_a_unit_conversion_goes_with_the_fmu_it_was_made_for(ssp, controllers):
+    """Swapping the mA controller back out for the A one removes the factors put on for its units."""
+    sim = load_system(ssp)
+    sim.replace("BiasCurrent", controllers["milli"], {"i1": "coil_top", "i2": "coil_bot", "dx": "x_meas",
+                                                      "v_dx": "v_meas"})
+    assert sum(c.transformation is not None for c in sim.system.connections) == 3
+    sim.replace("BiasCurrent", controllers["partner"])  # the names are mapped already
+    assert all(c.transformation is None for c in sim.system.connections)
+    sim.replace("BiasCurrent", controllers["slot"], {"coil_top": "i1", "coil_bot": "i2", "x_meas": "dx",
+                                                     "v_meas": "v_dx"})
+    res = sim.run(stop_time=0.002, record=["BiasCurrent.i1"])
+    assert np.all(np.abs(res["BiasCurrent.i1"] - 1.0) < 0.1)  # amperes, not a thousand times more or less

@@ -90,9 +90,17 @@ class Simulation:
         _, unwired = drop_unmatched_optional(candidate, {n: i.variables for n, i in interfaces.items()})
         notes += [f"{component}: {new.path.name} has no {c.dst_var if c.dst == component else c.src_var!r}: "
                   f"optional connection {c} not wired" for c in unwired]
+        old_interfaces = {**interfaces, component: self.describe(component)}
         connections = []
-        for con in candidate.connections:
-            k = unit_scale(con, interfaces) if component in (con.src, con.dst) and con not in unwired else None
+        for before, con in zip(self.system.connections, candidate.connections):
+            if component not in (con.src, con.dst):
+                connections.append(con)
+                continue
+            # A unit conversion made for the old FMU's units goes with it (a gain of the user's own stays).
+            t = con.transformation
+            if t is not None and t.offset == 0.0 and t.factor == unit_scale(before, old_interfaces):
+                con = replace(con, transformation=None)
+            k = unit_scale(con, interfaces) if con not in unwired else None
             if k is not None and con.transformation is None:
                 con = replace(con, transformation=LinearTransformation(k))
                 notes.append(f"{con}: units {interfaces[con.src].variables[con.src_var].unit} -> "
