@@ -123,8 +123,10 @@ def read_interface(fmu_path: Path | str) -> FmuInterface:
 def check_fit(system, interfaces: dict[str, FmuInterface], names: list[str] | None = None) -> None:
     """Check that every connection and parameter value touching the components `names` (default: all) fits
     their FMUs: the variables exist, a connection goes from an output to an input of the same type
-    (Integer and Enumeration count as one) and, for Reals, the same unit; a parameter value goes to a
-    settable variable.
+    (Integer and Enumeration count as one) and, for Reals, the same unit, or units of one dimension joined
+    by the connection's LinearTransformation (a scale-only mismatch without one is refused with the factor
+    to put on); a parameter value goes to a settable variable. Optional connections whose end an FMU lacks
+    are the caller's to drop first (structure.drop_unmatched_optional).
 
     The one compatibility rule set of the engine: Execution (before a run), Simulation.replace (before a
     swap), ssp.read_system and ssp.build_ssd (reading and writing a system) all apply it.
