@@ -91,6 +91,11 @@ def _install_locator() -> bool:
 if JIT_DISABLED:
     def jit(func):
         return func
+
+    def literally(value):
+        return value
+
+    jit_inline = jit
 else:
     try:
         import numba
@@ -99,8 +104,19 @@ else:
 
         def jit(func):
             return numba.njit(cache=_CACHE, fastmath=False, error_model="numpy")(func)
+
+        literally = numba.literally
+
+        def jit_inline(func):
+            """As `jit`, inlined by numba into every caller (so that LLVM optimizes it with the caller's code)."""
+            return numba.njit(cache=_CACHE, fastmath=False, error_model="numpy", inline="always")(func)
     except ImportError:  # pragma: no cover - numba is a dependency, but the physics must not need it
         JIT_DISABLED = True
 
         def jit(func):
             return func
+
+        def literally(value):
+            return value
+
+        jit_inline = jit

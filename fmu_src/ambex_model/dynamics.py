@@ -3,6 +3,17 @@
 State vector y = [x_s, y_s, x_p, y_p, vx_s, vy_s, vx_p, vy_p] in m and m/s, x horizontal, y up.
 The compiled functions take the model as a flat float64 vector (see `pack_plant`) so that one call
 advances a whole communication step without crossing back into Python.
+
+The same equations cut at the bearing (split.py) are here too: the shaft alone (eqs. 18-19) against a given
+pedestal motion, and the pedestal alone (eqs. 20-21) under a given bearing force. All three systems are
+integrated by the one RK4 loop `rk4_steps`. numba cannot cache a function that takes another function as
+an argument (the argument's type is the function object, new in every process) nor a closure over one, so
+the loop selects the right-hand side by an integer (RHS_PLANT, RHS_SHAFT, RHS_PEDESTAL) through `_rhs`,
+and every right-hand side takes the same arguments, its held inputs packed into one vector. `literally`
+compiles one loop per integer, without the other branches, and the right-hand sides are inlined by numba
+(`jit_inline`): then LLVM sees the four stages of a step together and computes what stages 2 and 3 share
+(the same t + h/2: cage angle, sines, cosines) once. Measured against the three separate loops (CPU time,
+10 RK4 steps, interleaved runs): the same numbers bit for bit, 1.5x faster; without the inlining 1.45x slower.
 """
 from __future__ import annotations
 
@@ -11,7 +22,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline, literally
 from .amb import amb_forces
 from .contact import hertz_force
 from .defects import clearance_increment, wrap_angle
@@ -30,6 +41,13 @@ A_S, A_AREA, A_WINDINGS, A_BETA, A_MU0, A_I1, A_I2 = range(7)
 # Layout of the per-step outputs: a_x_p, a_y_p, F_bx, F_by, F_MX, F_MY.
 O_AXP, O_AYP, O_FBX, O_FBY, O_FMX, O_FMY = range(6)
 O_SIZE = 6
+# Layout of the packed pedestal vector (the pedestal alone, split.py).
+Q_MP, Q_KP, Q_CP, Q_G = range(4)
+# Which right-hand side rk4_steps integrates, and the held inputs each takes (the vector `held`):
+RHS_PLANT = 0  # y of N_STATES; held = [F_MX, F_MY] (held force) or [F_MX, F_MY, *packed AMB] (AMB law)
+RHS_SHAFT = 1  # y = [x_s, y_s, vx_s, vy_s]; held = [F_MX, F_MY, t0, x_p, y_p, vx_p, vy_p, linear]
+RHS_PEDESTAL = 2  # y = [x_p, y_p, vx_p, vy_p], p the packed pedestal; held = [F_bx, F_by]
+H_FMX, H_FMY, H_T0, H_MOTION, H_LINEAR = 0, 1, 2, 3, 7
 
 
 def pack_plant(p: PlantParameters) -> tuple[np.ndarray, np.ndarray]:
@@ -65,7 +83,7 @@ def ball_offsets(n_balls: int) -> np.ndarray:
     return np.vstack((phase, np.cos(phase), np.sin(phase)))
 
 
-@jit
+@jit_inline
 def contact_forces(t, dx, dy, p, defects, balls, extra):
     """(F_bx, F_by) [N] on the pedestal from all balls at time t, eqs. (2), (11)-(17).
 
@@ -105,7 +123,7 @@ def contact_forces(t, dx, dy, p, defects, balls, extra):
     return fx, fy
 
 
-@jit
+@jit_inline
 def derivatives_into(t, y, p, defects, balls, extra, fmx, fmy, dydt):
     """dy/dt of eqs. (18)-(21) written into `dydt`; returns (F_bx, F_by)."""
     fbx, fby = contact_forces(t, y[0] - y[2], y[1] - y[3], p, defects, balls, extra)
@@ -134,6 +152,60 @@ def _external_force(y, amb, fmx_held, fmy_held):
 
 
 @jit
+def pedestal_position(t, t0, motion, linear):
+    """(x_p, y_p) at t from the pedestal motion [x_p, y_p, vx_p, vy_p] at t0: a first-order hold when `linear`
+    is 1 (the velocity input is consistent with the displacement input), a zero-order hold when 0."""
+    tau = (t - t0) * linear
+    return motion[0] + motion[2] * tau, motion[1] + motion[3] * tau
+
+
+@jit_inline
+def shaft_derivatives_into(t, y, t0, motion, linear, p, defects, balls, extra, fmx, fmy, dydt):
+    """d/dt [x_s, y_s, vx_s, vy_s] of eqs. (18)-(19) against the given pedestal motion; returns (F_bx, F_by)."""
+    xp, yp = pedestal_position(t, t0, motion, linear)
+    fbx, fby = contact_forces(t, y[0] - xp, y[1] - yp, p, defects, balls, extra)
+    ms = p[P_MS]
+    wt = p[P_OMEGA_S] * t
+    dydt[0] = y[2]
+    dydt[1] = y[3]
+    dydt[2] = (p[P_FU] * math.cos(wt) + fmx - p[P_CS] * y[2] - fbx) / ms
+    dydt[3] = (p[P_FU] * math.sin(wt) - ms * p[P_G] + fmy - p[P_CS] * y[3] - fby) / ms
+    return fbx, fby
+
+
+@jit
+def pedestal_acceleration(y, q, fbx, fby):
+    """(a_x_p, a_y_p) of eqs. (20)-(21) for the pedestal state `y` and the bearing force (fbx, fby)."""
+    mp = q[Q_MP]
+    return ((fbx - q[Q_CP] * y[2] - q[Q_KP] * y[0]) / mp,
+            (fby - q[Q_CP] * y[3] - q[Q_KP] * y[1] - mp * q[Q_G]) / mp)
+
+
+@jit
+def pedestal_derivatives_into(y, q, fbx, fby, dydt):
+    """d/dt [x_p, y_p, vx_p, vy_p] of eqs. (20)-(21) under the bearing force (fbx, fby)."""
+    dydt[0] = y[2]
+    dydt[1] = y[3]
+    dydt[2], dydt[3] = pedestal_acceleration(y, q, fbx, fby)
+
+
+@jit_inline
+def _rhs(kind, t, y, p, defects, balls, extra, amb, held, dydt):
+    """The right-hand side `kind` (RHS_*) into `dydt`; returns (F_bx, F_by, status), status 2 if an AMB air gap
+    is closed (RHS_PLANT with the AMB law), else 0."""
+    if kind == RHS_PLANT:
+        fx, fy, g1, g2 = _external_force(y, amb, held[H_FMX], held[H_FMY])
+        fbx, fby = derivatives_into(t, y, p, defects, balls, extra, fx, fy, dydt)
+        return fbx, fby, 2 if (g1 <= 0.0 or g2 <= 0.0) else 0
+    if kind == RHS_SHAFT:
+        fbx, fby = shaft_derivatives_into(t, y, held[H_T0], held[H_MOTION:H_MOTION + 4], held[H_LINEAR], p, defects,
+                                          balls, extra, held[H_FMX], held[H_FMY], dydt)
+        return fbx, fby, 0
+    pedestal_derivatives_into(y, p, held[0], held[1], dydt)
+    return held[0], held[1], 0
+
+
+@jit
 def rk4_stage(y, k, ch, out):
     """out = y + ch k: the argument of the next RK4 stage (ch = h/2 or h)."""
     for j in range(y.shape[0]):
@@ -152,15 +224,14 @@ def rk4_combine(y, k1, k2, k3, k4, h) -> bool:
 
 
 @jit
-def advance(y, t0, n_steps, h, p, defects, balls, amb, fmx, fmy, out):
-    """Advance the state `y` in place by `n_steps` classical RK4 steps of `h` from `t0`.
+def rk4_steps(kind, y, t0, n_steps, h, p, defects, balls, amb, held):
+    """Advance `y` in place by `n_steps` classical RK4 steps of `h` from `t0`, of the right-hand side `kind`
+    (RHS_*) with the inputs `held` constant over the interval.
 
-    With an empty `amb` the external shaft force (fmx, fmy) is held constant over the interval (what a
-    co-simulation input is); with a packed AMB vector it is recomputed from the state at every stage (the
-    monolithic model). On return `out` holds the end-of-interval pedestal accelerations from the
-    equations of motion, the bearing forces and the external force. Returns 0, or 1 if the state stopped
-    being finite, or 2 if an AMB air gap closed.
+    Returns 0; or 1 if the state stopped being finite, 2 if the right-hand side refused the state at the start
+    of a step (an AMB air gap closed): then `y` is left as it was on entry.
     """
+    literally(kind)  # one compiled loop per right-hand side, the other branches of _rhs pruned
     n = y.shape[0]
     k1 = np.empty(n)
     k2 = np.empty(n)
@@ -171,28 +242,45 @@ def advance(y, t0, n_steps, h, p, defects, balls, amb, fmx, fmy, out):
     y0 = y.copy()
     for step in range(n_steps):
         t = t0 + step * h
-        fx, fy, g1, g2 = _external_force(y, amb, fmx, fmy)
-        if g1 <= 0.0 or g2 <= 0.0:
+        _, _, status = _rhs(kind, t, y, p, defects, balls, extra, amb, held, k1)
+        if status != 0:
             y[:] = y0
-            return 2
-        derivatives_into(t, y, p, defects, balls, extra, fx, fy, k1)
+            return status
         rk4_stage(y, k1, 0.5 * h, tmp)
-        fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
-        derivatives_into(t + 0.5 * h, tmp, p, defects, balls, extra, fx, fy, k2)
+        _rhs(kind, t + 0.5 * h, tmp, p, defects, balls, extra, amb, held, k2)
         rk4_stage(y, k2, 0.5 * h, tmp)
-        fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
-        derivatives_into(t + 0.5 * h, tmp, p, defects, balls, extra, fx, fy, k3)
+        _rhs(kind, t + 0.5 * h, tmp, p, defects, balls, extra, amb, held, k3)
         rk4_stage(y, k3, h, tmp)
-        fx, fy, g1, g2 = _external_force(tmp, amb, fmx, fmy)
-        derivatives_into(t + h, tmp, p, defects, balls, extra, fx, fy, k4)
+        _rhs(kind, t + h, tmp, p, defects, balls, extra, amb, held, k4)
         if not rk4_combine(y, k1, k2, k3, k4, h):
             y[:] = y0  # leave the caller's state as it was
             return 1
+    return 0
+
+
+@jit
+def advance(y, t0, n_steps, h, p, defects, balls, amb, fmx, fmy, out):
+    """Advance the state `y` in place by `n_steps` classical RK4 steps of `h` from `t0`.
+
+    With an empty `amb` the external shaft force (fmx, fmy) is held constant over the interval (what a
+    co-simulation input is); with a packed AMB vector it is recomputed from the state at every stage (the
+    monolithic model). On return `out` holds the end-of-interval pedestal accelerations from the
+    equations of motion, the bearing forces and the external force. Returns 0, or 1 if the state stopped
+    being finite, or 2 if an AMB air gap closed.
+    """
+    held = np.empty(2)
+    held[H_FMX] = fmx
+    held[H_FMY] = fmy
+    status = rk4_steps(RHS_PLANT, y, t0, n_steps, h, p, defects, balls, amb, held)
+    if status != 0:
+        return status
     t_end = t0 + n_steps * h
+    k = np.empty(y.shape[0])
+    extra = np.empty(balls.shape[1])
     fx, fy, g1, g2 = _external_force(y, amb, fmx, fmy)
-    fbx, fby = derivatives_into(t_end, y, p, defects, balls, extra, fx, fy, k1)
-    out[O_AXP] = k1[6]
-    out[O_AYP] = k1[7]
+    fbx, fby = derivatives_into(t_end, y, p, defects, balls, extra, fx, fy, k)
+    out[O_AXP] = k[6]
+    out[O_AYP] = k[7]
     out[O_FBX] = fbx
     out[O_FBY] = fby
     out[O_FMX] = fx
