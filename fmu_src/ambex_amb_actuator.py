@@ -4,7 +4,7 @@ Stateless and algebraic: every output follows from the inputs at the same instan
 """
 from ambex_fmukit import Fmi2Slave
 from ambex_model.amb import amb_forces
-from ambex_model.catalog import AMB_PARAMETERS
+from ambex_model.catalog import AMB_OUTPUTS, AMB_PARAMETERS
 from ambex_model.parameters import AMB_DEFAULTS as D0, amb_from_named
 
 INPUTS = ("i1", "i2", "dx", "dy")
@@ -21,13 +21,10 @@ class AmbActuator(Fmi2Slave):
         self.input("i2", 0.0, "Coil current of magnet 2", "A")
         self.input("dx", 0.0, "Rotor-stator displacement x_s - x_p", "m", display_unit="um")
         self.input("dy", 0.0, "Rotor-stator displacement y_s - y_p", "m", display_unit="um")
-        O = self.output
-        O("F_MX", "Horizontal magnetic force on the shaft, eq. (25)", "N", depends_on=INPUTS)
-        O("F_MY", "Vertical magnetic force on the shaft, eq. (26)", "N", depends_on=INPUTS)
-        O("F_M1", "Pull of magnet 1, eq. (23)", "N", depends_on=("i1", "dx", "dy"))
-        O("F_M2", "Pull of magnet 2, eq. (24)", "N", depends_on=("i2", "dx", "dy"))
-        O("gap1", "Air gap of magnet 1, eq. (23)", "m", depends_on=("dx", "dy"), display_unit="mm")
-        O("gap2", "Air gap of magnet 2, eq. (24)", "m", depends_on=("dx", "dy"), display_unit="mm")
+        depends_on = {"F_MX": INPUTS, "F_MY": INPUTS, "F_M1": ("i1", "dx", "dy"), "F_M2": ("i2", "dx", "dy"),
+                      "gap1": ("dx", "dy"), "gap2": ("dx", "dy")}
+        for name, what, unit, display in AMB_OUTPUTS:
+            self.output(name, what, unit, depends_on=depends_on[name], display_unit=display)
         self._amb = None
 
     def initialize(self):

@@ -6,7 +6,8 @@ import numpy as np
 
 from ambex_fmukit import Fmi2Slave
 from ambex_model import dynamics as dyn
-from ambex_model.catalog import BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_PARAMETERS, bearing_characteristics
+from ambex_model.catalog import (BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_OUTPUTS, PLANT_PARAMETERS,
+                                 bearing_characteristics)
 from ambex_model.parameters import PLANT_DEFAULTS as D0, plant_from_named
 
 NO_AMB = np.zeros(0)
@@ -33,21 +34,12 @@ class BearingPedestal(Fmi2Slave):
 
         self.y = np.zeros(dyn.N_STATES)
         self.out = np.zeros(dyn.O_SIZE)
-        O = self.output
-        for k, (name, what, unit) in enumerate((
-                ("x_s", "Horizontal shaft displacement", "m"), ("y_s", "Vertical shaft displacement", "m"),
-                ("x_p", "Horizontal pedestal displacement", "m"), ("y_p", "Vertical pedestal displacement", "m"),
-                ("v_x_s", "Horizontal shaft velocity", "m/s"), ("v_y_s", "Vertical shaft velocity", "m/s"),
-                ("v_x_p", "Horizontal pedestal velocity", "m/s"), ("v_y_p", "Vertical pedestal velocity", "m/s"))):
-            O(name, what, unit, getter=lambda k=k: self.y[k])
-        O("a_x_p", "Horizontal pedestal acceleration from eq. (20)", "m/s2", getter=lambda: self.out[dyn.O_AXP])
-        O("a_y_p", "Vertical pedestal acceleration from eq. (21)", "m/s2", getter=lambda: self.out[dyn.O_AYP])
-        O("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N",
-          getter=lambda: self.out[dyn.O_FBX])
-        O("F_by", "Vertical bearing contact force on the pedestal, eq. (17)", "N",
-          getter=lambda: self.out[dyn.O_FBY])
-        O("dx_sp", "Rotor-stator displacement x_s - x_p", "m", getter=lambda: self.y[0] - self.y[2])
-        O("dy_sp", "Rotor-stator displacement y_s - y_p", "m", getter=lambda: self.y[1] - self.y[3])
+        getters = {**{name: (lambda k=k: self.y[k]) for k, (name, *_) in enumerate(PLANT_OUTPUTS[:dyn.N_STATES])},
+                   "a_x_p": lambda: self.out[dyn.O_AXP], "a_y_p": lambda: self.out[dyn.O_AYP],
+                   "F_bx": lambda: self.out[dyn.O_FBX], "F_by": lambda: self.out[dyn.O_FBY],
+                   "dx_sp": lambda: self.y[0] - self.y[2], "dy_sp": lambda: self.y[1] - self.y[3]}
+        for name, what, unit, display in PLANT_OUTPUTS:
+            self.output(name, what, unit, getter=getters[name], display_unit=display)
 
     def _characteristics(self) -> dict:
         return bearing_characteristics({name: getattr(self, name) for name in D0})

@@ -44,3 +44,16 @@ def test_the_fmus_and_the_master_cache_in_one_folder(tmp_path, monkeypatch):
     assert jit.cache_root() == native._cache_dir().parent == tmp_path / "x" / "ambex"
     monkeypatch.setenv("AMBEX_CACHE_DIR", str(tmp_path / "a"))
     assert jit.cache_root() == native._cache_dir().parent == tmp_path / "a"
+
+
+def test_the_reference_columns_carry_the_units_the_fmus_declare(fmu_paths):
+    """The monolithic reference names its columns like the co-simulated system; their units come from the
+    one output table (ambex_model.catalog) the FMUs are declared from, read back here from the FMUs."""
+    from ambex.engine.interface import read_interface
+
+    ref = simulate_reference(None, stop_time=2 * H, step_size=H)
+    declared = {f"{c}.{v.name}": v.unit for c in ("BearingPedestal", "AmbActuator")
+                for v in read_interface(fmu_paths[c]).variables.values()}
+    assert ref.columns[0] == "time" and ref.units["time"] == "s"
+    for column in ref.columns[1:]:
+        assert ref.units[column] == declared[column], column

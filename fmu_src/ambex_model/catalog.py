@@ -70,6 +70,32 @@ BEARING_CHARACTERISTICS = (
 )
 
 
+# What the combined plant (BearingPedestal.fmu, and the monolithic reference's columns) outputs:
+# (name, description, unit, display unit), states first in the order of dynamics.N_STATES.
+PLANT_OUTPUTS = (
+    ("x_s", "Horizontal shaft displacement", "m", None), ("y_s", "Vertical shaft displacement", "m", None),
+    ("x_p", "Horizontal pedestal displacement", "m", None), ("y_p", "Vertical pedestal displacement", "m", None),
+    ("v_x_s", "Horizontal shaft velocity", "m/s", None), ("v_y_s", "Vertical shaft velocity", "m/s", None),
+    ("v_x_p", "Horizontal pedestal velocity", "m/s", None), ("v_y_p", "Vertical pedestal velocity", "m/s", None),
+    ("a_x_p", "Horizontal pedestal acceleration from eq. (20)", "m/s2", None),
+    ("a_y_p", "Vertical pedestal acceleration from eq. (21)", "m/s2", None),
+    ("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N", None),
+    ("F_by", "Vertical bearing contact force on the pedestal, eq. (17)", "N", None),
+    ("dx_sp", "Rotor-stator displacement x_s - x_p", "m", None),
+    ("dy_sp", "Rotor-stator displacement y_s - y_p", "m", None),
+)
+
+# What the AMB (AmbActuator.fmu, and the reference's AMB columns) outputs.
+AMB_OUTPUTS = (
+    ("F_MX", "Horizontal magnetic force on the shaft, eq. (25)", "N", None),
+    ("F_MY", "Vertical magnetic force on the shaft, eq. (26)", "N", None),
+    ("F_M1", "Pull of magnet 1, eq. (23)", "N", None),
+    ("F_M2", "Pull of magnet 2, eq. (24)", "N", None),
+    ("gap1", "Air gap of magnet 1, eq. (23)", "m", "mm"),
+    ("gap2", "Air gap of magnet 2, eq. (24)", "m", "mm"),
+)
+
+
 def bearing_characteristics(v: dict) -> dict[str, float]:
     """The BEARING_CHARACTERISTICS for FMU-named values `v`; NaN where the values admit none (no checks here)."""
     geometry = BearingGeometry(int(v["n_balls"]), v["R"], v["r"], v["d_b"], v["D"], v["alpha"])

@@ -12,14 +12,15 @@ import time as wallclock
 import numpy as np
 from ambex_model import dynamics as dyn
 from ambex_model.amb import bias_current
+from ambex_model.catalog import AMB_OUTPUTS, PLANT_OUTPUTS
 from ambex_model.parameters import AMB_DEFAULTS, PLANT_DEFAULTS, amb_from_named, plant_from_named
 
 from ..engine.observers import Results
 from ..engine.structure import SystemStructure
 
-PLANT_COLUMNS = ["x_s", "y_s", "x_p", "y_p", "v_x_s", "v_y_s", "v_x_p", "v_y_p", "a_x_p", "a_y_p", "F_bx", "F_by",
-                 "dx_sp", "dy_sp"]
+PLANT_COLUMNS = [name for name, *_ in PLANT_OUTPUTS]
 AMB_COLUMNS = ["F_MX", "F_MY"]
+UNITS = {name: unit for name, _, unit, _ in PLANT_OUTPUTS + AMB_OUTPUTS}  # the FMUs declare the same
 
 
 def _params(system: SystemStructure | None, name: str, overrides: dict | None) -> dict:
@@ -84,8 +85,7 @@ def simulate_reference(system: SystemStructure | None = None, *, stop_time: floa
         record(k + 1, start_time + (k + 1) * step_size)
     wall = wallclock.perf_counter() - wall0
     columns = ["time"] + [f"BearingPedestal.{c}" for c in PLANT_COLUMNS] + [f"AmbActuator.{c}" for c in AMB_COLUMNS]
-    units = dict(zip(columns, ["s", "m", "m", "m", "m", "m/s", "m/s", "m/s", "m/s", "m/s2", "m/s2", "N", "N", "m", "m",
-                               "N", "N"]))
+    units = {"time": "s", **{c: UNITS[c.partition(".")[2]] for c in columns[1:]}}
     meta = {"algorithm": "monolithic", "step_size": step_size, "internal_step": h, "start_time": start_time,
             "stop_time": stop_time, "completed": True, "wall_time_s": wall,
             "parameters": {"BearingPedestal": plant_values, "AmbActuator": amb_values, "BiasCurrent": bias}}
