@@ -1,4 +1,4 @@
-"""The compiled inner loop (ambex.native) gives the same numbers as the Python master, and the same errors."""
+"""The compiled inner loop (ambex.engine.native) gives the same numbers as the Python master, and the same errors."""
 from __future__ import annotations
 
 import numpy as np

@@ -7,7 +7,11 @@ from typing import Any, Callable, Optional
 
 @dataclass
 class VarSpec:
-    """One FMI 2.0 scalar variable as ambex declares it.
+    """One FMI 2.0 scalar variable as ambex declares it (the exporting side).
+
+    pythonfmu writes it into modelDescription.xml; an importer reads it back as
+    `ambex.engine.interface.Variable` (name, type, causality, variability, unit; `depends_on` as the
+    ModelStructure dependencies), which knows nothing of `check`, `start` or ranges: those stay inside the FMU.
 
     `depends_on` names, for an output, the inputs it depends on within the same communication point
     (direct feedthrough); an empty tuple means none.

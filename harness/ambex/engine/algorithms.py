@@ -15,7 +15,7 @@ class Jacobi:
     """Every component steps from t to t + H with the inputs of time t; then all values are routed."""
 
     name = "jacobi"
-    traceable = True  # the same calls every step: ambex.native can repeat them in C
+    traceable = True  # the same calls every step: engine.native can repeat them in C
 
     def step(self, ex: Execution, t: float, h: float) -> None:
         for n in ex.names:

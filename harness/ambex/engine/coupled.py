@@ -47,7 +47,7 @@ the results' metadata then is empty.
 Options (also recorded in the results' metadata as `algorithm_options`): `substeps` (default 2: an
 inner step of 2.5e-5 s at H = 5e-5 s), `group` (names, a list or "A,B"; default: detected), `hold`
 ("mean", the trapezoidal hold, or "end", plain Gauss-Seidel within the group). Pass an instance to
-master.run_system(algorithm=Coupled(substeps=10)); the name "coupled" gives the defaults.
+ambex.run_system(algorithm=Coupled(substeps=10)); the name "coupled" gives the defaults.
 """
 from __future__ import annotations
 
@@ -108,7 +108,7 @@ class Coupled:
         return members, held, evaluation, late
 
     # ------------------------------------------------------------------ stepping
-    traceable = True  # the same calls every step (ambex.native repeats them in C)
+    traceable = True  # the same calls every step (engine.native repeats them in C)
 
     def step(self, ex: Execution, t: float, h: float) -> None:
         if self._ex is None:  # stepped without initialize (run_system calls it once per run)

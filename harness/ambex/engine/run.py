@@ -74,7 +74,7 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     `<out_dir>/<run_name>.csv` as the run goes, with `<run_name>.json` beside it. On an FMU error or
     Ctrl-C the run stops, the files are completed with `"completed": false`, and SimulationError (or
     KeyboardInterrupt) carries the results so far. With `native` (default) a traceable algorithm runs its
-    steps in the compiled executor (ambex.native) when one can be built; the numbers are the same.
+    steps in the compiled executor (engine.native) when one can be built; the numbers are the same.
     """
     exp = system.experiment
     start = _seconds("start time", exp.start_time if start_time is None else start_time)

@@ -70,7 +70,7 @@ class Simulation:
             algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,
             out_dir: Path | str | None = None, run_name: str = "results", progress: bool = False,
             overrides: dict[str, dict] | None = None) -> Results:
-        """Run the system; see ambex.master.run_system."""
+        """Run the system; see ambex.engine.run.run_system."""
         return run_system(self.system, stop_time=stop_time, step_size=step_size, start_time=start_time,
                           algorithm=algorithm, record=record, decimation=decimation,
                           out_dir=Path(out_dir) if out_dir is not None else None, run_name=run_name,

@@ -1,4 +1,4 @@
-"""SSP 1.0 import/export of :class:`ambex.structure.SystemStructure`.
+"""SSP 1.0 import/export of :class:`ambex.engine.structure.SystemStructure`.
 
 ``write_ssp(system, path)`` writes an ``.ssp`` archive::
 
