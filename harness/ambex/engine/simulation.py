@@ -147,7 +147,7 @@ class Simulation:
             algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,
             out_dir: Path | str | None = None, run_name: str = "results", progress: bool = False,
             overrides: dict[str, dict] | None = None) -> Results:
-        """Run the system; see ambex.master.run_system. Refused before t = 0 if a replaced component has an
+        """Run the system; see ambex.engine.run.run_system. Refused before t = 0 if a replaced component has an
         open input (see `check`)."""
         self.check()
         return run_system(self.system, stop_time=stop_time, step_size=step_size, start_time=start_time,
