@@ -42,7 +42,14 @@ Primitives (each a fixed sequence of FMI calls; the tracer records them in order
 Observers:
     recorded()              per component with recorded variables: a Record whose buffer holds those
                             variables first (the Recorder copies them, the native loop takes addresses)
-    component(name)         the FmuComponent, for descriptions (units, GUID) and error reports only
+
+The native loop, turning a trace into C ops (after tracing, never while):
+    input_buffer(name), output_buffer(name)
+                            the buffers set_inputs and read_outputs use (Buffer.native_block: count and
+                            addresses for one fmi2SetReal/GetReal; Route.source_address/destination_address)
+    buffers()               all of them (the native loop runs only if all are Real-only)
+    component(name)         the FmuComponent: native_entry_points() for the ops, check() to report a failed
+                            call; for everyone else, descriptions (units, GUID) and error reports only
 """
 from __future__ import annotations
 
