@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Build BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu and ambex.ssp into build/fmus/."""
+"""Build the ambex FMUs and the systems ambex.ssp and ambex-split.ssp into build/fmus/ (same as `ambex build`)."""
 import sys
 
-from ambex.build import main
+from ambex.bearing.build import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -79,3 +79,9 @@ def test_an_installed_ambex_builds_the_fmus_and_reproduces_the_paper(installed, 
     rows = np.loadtxt(work / "out" / "paper" / "with_amb.csv", delimiter=",", skiprows=1, max_rows=1001)
     here = run_system(default_system(fmu_dir), stop_time=0.05, record=["BearingPedestal.a_y_p"])
     np.testing.assert_array_equal(rows[:, header.index("BearingPedestal.a_y_p")], here["BearingPedestal.a_y_p"])
+
+
+def test_the_build_script_of_the_checkout_is_the_build_command():
+    """build_fmu.py (named in the README) still points at the builder after the layout changed."""
+    proc = _run([sys.executable, str(CHECKOUT / "build_fmu.py"), "--help"], CHECKOUT)
+    assert "usage: ambex build" in proc.stdout and "--out" in proc.stdout
