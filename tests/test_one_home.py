@@ -57,3 +57,26 @@ def test_the_reference_columns_carry_the_units_the_fmus_declare(fmu_paths):
     assert ref.columns[0] == "time" and ref.units["time"] == "s"
     for column in ref.columns[1:]:
         assert ref.units[column] == declared[column], column
+
+
+def test_the_one_rk4_loop_steps_the_pedestal_as_rk4s_polynomial_says():
+    """The pedestal under a held force is linear, y' = A y + b: one classical RK4 step of h is exactly
+    y1 = y0 + h P(hA) (A y0 + b) with P(z) = 1 + z/2 + z^2/6 + z^3/24 (to rounding). Checks the loop
+    (dynamics.rk4_steps, RHS_PEDESTAL) against that closed form over 50 steps."""
+    from ambex_model import split as sp
+
+    m_p, k_p, c_p, g, f_x, f_y, h = 2.0, 1.5e7, 180.0, 9.81, 3.0, -60.0, 5e-6
+    a = np.zeros((4, 4))
+    a[0, 2] = a[1, 3] = 1.0
+    a[2, 0] = a[3, 1] = -k_p / m_p
+    a[2, 2] = a[3, 3] = -c_p / m_p
+    b = np.array([0.0, 0.0, f_x / m_p, f_y / m_p - g])
+    z = h * a
+    poly = np.eye(4) + z / 2 + z @ z / 6 + z @ z @ z / 24
+    y_expected = np.array([1e-6, -2e-6, 0.0, 0.0])
+    for _ in range(50):
+        y_expected = y_expected + h * poly @ (a @ y_expected + b)
+    y = np.array([1e-6, -2e-6, 0.0, 0.0])
+    assert sp.advance_pedestal(y, 50, h, sp.pack_pedestal(m_p, k_p, c_p, g), f_x, f_y) == 0
+    np.testing.assert_allclose(y, y_expected, rtol=1e-10, atol=1e-18)
+    assert abs(y[1] - y_expected[1]) < 1e-12 * abs(y_expected[1])  # the loaded direction, moved by gravity
