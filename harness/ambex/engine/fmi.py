@@ -133,15 +133,7 @@ class FmuComponent:
         self._instance: FMU2Slave | None = None
         self._callbacks = None
 
-    # ------------------------------------------------------------------ description
-    def inputs_affecting(self, output: str) -> set[str]:
-        """Inputs that `output` depends on within the same communication point."""
-        return self.interface.inputs_affecting(output)
-
-    @property
-    def has_feedthrough(self) -> bool:
-        return self.interface.has_feedthrough
-
+    # ------------------------------------------------------------------ description (see self.interface)
     def variable(self, name: str) -> Variable:
         try:
             return self.variables[name]
