@@ -290,7 +290,6 @@ static pthread_once_t thread_state_once = PTHREAD_ONCE_INIT;
 /* Marks a thread whose Python thread state belongs to someone else (a Python host's thread). */
 static char foreign_thread_state;
 
-/* At thread exit: delete the lasting thread state the shim made for this thread. */
 /* Thread states of host threads that exited, deleted by the next thread that takes the GIL here.
  * Not deleted at thread exit itself: that needs the GIL, and a host may hold it while it joins its
  * worker threads (a deadlock). A full list only leaks the states beyond it. */
@@ -312,16 +311,18 @@ static void bury_thread_state(void *tstate) {
  * threads that exited. Returns whether it did; the caller's state must then be replaced, because from
  * Python 3.12 on deleting another thread's state also clears the calling thread's PyGILState slot. */
 static int empty_graveyard(void) {
-    int any;
+    void *dead[GRAVEYARD_SIZE];
+    size_t n, i;
     pthread_mutex_lock(&graveyard_lock);
-    any = graveyard_count > 0;
-    while (graveyard_count > 0) {
-        void *tstate = graveyard[--graveyard_count];
-        py.ClearThreadState(tstate);
-        py.DeleteThreadState(tstate);
+    n = graveyard_count;
+    memcpy(dead, graveyard, n * sizeof dead[0]);
+    graveyard_count = 0;
+    pthread_mutex_unlock(&graveyard_lock); /* not held while Python runs finalizers in Clear */
+    for (i = 0; i < n; ++i) {
+        py.ClearThreadState(dead[i]);
+        py.DeleteThreadState(dead[i]);
     }
-    pthread_mutex_unlock(&graveyard_lock);
-    return any;
+    return n > 0;
 }
 
 static void make_thread_state_key(void) {
