@@ -341,3 +341,32 @@ def test_fmus_of_different_builds_keep_their_own_physics(open_fmu, tmp_path):
     assert first.get("g") == STANDARD_GRAVITY == 9.81
     assert second.get("g") == 1.62
     assert open_fmu(earth).get("g") == STANDARD_GRAVITY  # and the first build is still itself
+
+
+def test_numba_cache_keeps_builds_apart(tmp_path):
+    """Two builds with the same physics sources but different package names (the kit differs, so the tag
+    does) share a numba cache folder: the second must not load code compiled for the first's module names."""
+    import shutil
+
+    import ambex_fmukit
+    from ambex.bearing.build import FMU_SRC, bundled_packages
+    from ambex.fmubuild.builder import build_fmu
+
+    model, kit = bundled_packages()
+    other_kit = tmp_path / "kit" / kit.name
+    shutil.copytree(kit, other_kit, ignore=shutil.ignore_patterns("__pycache__"))
+    with open(other_kit / "__init__.py", "a") as f:
+        f.write("# another build\n")
+    builds = [build_fmu(FMU_SRC / "ambex_amb_actuator.py", tmp_path / name, packages=packages)
+              for name, packages in (("first", [model, kit]), ("second", [model, other_kit]))]
+    python = make_venv(tmp_path / "venv", ["fmpy", "numpy", "numba"])
+    env = {**python_env(), "AMBEX_CACHE_DIR": str(tmp_path / "cache")}
+    run = "import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=1e-3, step_size=5e-4); print(r['F_MY'][-1])"
+    forces = []
+    for fmu in builds:  # each in a fresh process, the second after the first filled the cache
+        proc = subprocess.run([str(python), "-c", run, str(fmu)], capture_output=True, text=True, env=env, timeout=300)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        forces.append(float(proc.stdout.split()[-1]))
+    assert forces[0] == forces[1]  # the same physics
+    # amb.py's kernels, cached once per build (package name), not shared between them
+    assert len([p for p in (tmp_path / "cache" / "numba").iterdir() if p.name.startswith("amb-")]) == 2

@@ -45,6 +45,8 @@ def read_requirements(path: Path = REQUIREMENTS_FILE) -> list[Requirement]:
     return found
 
 
+# Those of the FMU that imported this package first (FMUs of one build share it); an instance reads its
+# own FMU's file (AmbexSlave), since test FMUs of the same build may state none.
 REQUIREMENTS = read_requirements()
 
 
@@ -70,18 +72,18 @@ def check_required() -> None:
             "Python, AMBEX_LIBPYTHON chooses the Python; see the FMU's resources/requirements.txt)")
 
 
-def missing_recommended() -> list[str]:
+def missing_recommended(requirements: list[Requirement]) -> list[str]:
     """A warning text for each recommended package that cannot be imported."""
     return [f"{r.spec} is not installed in the Python running this FMU ({this_python()}): {r.why}. Install it "
-            f"there (python -m pip install {r.spec!r})" for r in REQUIREMENTS
+            f"there (python -m pip install {r.spec!r})" for r in requirements
             if r.recommended and not importable(r.module)]
 
 
-def description_line() -> str:
+def description_line(requirements: list[Requirement]) -> str:
     """One sentence for the modelDescription: what the FMU needs to run."""
-    required = [r.spec for r in REQUIREMENTS if not r.recommended]
-    recommended = [f"{r.spec} recommended ({r.why})" for r in REQUIREMENTS if r.recommended]
-    if not REQUIREMENTS:
+    required = [r.spec for r in requirements if not r.recommended]
+    recommended = [f"{r.spec} recommended ({r.why})" for r in requirements if r.recommended]
+    if not requirements:
         return ""
     return (f"Runs Python code (pythonfmu): needs Python 3 with {', '.join(required) or 'no other packages'}"
             + (f"; {'; '.join(recommended)}" if recommended else "") + " (resources/requirements.txt).")

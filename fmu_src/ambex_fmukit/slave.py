@@ -17,6 +17,7 @@ import datetime
 import json
 import math
 import traceback
+from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
@@ -26,7 +27,7 @@ from pythonfmu.variables import Boolean, Integer, Real
 from xml.etree.ElementTree import Element, SubElement
 
 from ._version import __version__
-from .requirements import description_line, missing_recommended
+from .requirements import description_line, missing_recommended, read_requirements
 from .units import UNITS
 from .variables import VarSpec
 
@@ -50,7 +51,8 @@ class AmbexSlave(_PythonFmuSlave):
         self.author = "ambex developers"
         self.license = "MIT"
         self.version = __version__
-        self.description = " ".join(filter(None, (self.model_description, description_line())))
+        requirements = read_requirements(Path(self.resources) / "requirements.txt") if self.resources else []
+        self.description = " ".join(filter(None, (self.model_description, description_line(requirements))))
         self.specs: dict[str, VarSpec] = {}
         self._spec_by_vr: dict[int, VarSpec] = {}
         self._real_getters: dict[int, Any] = {}
@@ -60,7 +62,7 @@ class AmbexSlave(_PythonFmuSlave):
         self._input_hook = self._find_input_hook()
         self.time = 0.0
         self.initialized = False
-        for text in missing_recommended():
+        for text in missing_recommended(requirements):
             self.log(f"{self.instance_name}: {text}", Fmi2Status.warning, "logStatusWarning")
 
     # ------------------------------------------------------------------ declarations

@@ -32,8 +32,12 @@ def cache_root() -> Path:
 
 @functools.lru_cache(maxsize=None)
 def _package_digest(package_dir: Path) -> str:
-    """A digest of the names and contents of all modules in `package_dir`."""
-    h = hashlib.sha256()
+    """A digest of the package's name and of the names and contents of all its modules.
+
+    The name counts: the cached code refers to its module by name, so two copies of the same sources
+    under different names (FMU builds rename the package) must not share entries.
+    """
+    h = hashlib.sha256(package_dir.name.encode() + b"\0")
     for path in sorted(package_dir.glob("*.py")):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:20]

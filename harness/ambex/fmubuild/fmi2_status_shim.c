@@ -406,6 +406,9 @@ static const char *pythonhome_problem(const char *version, char *why, size_t siz
 /* Save and restore the signal dispositions Python's initialization changes. */
 static const int host_signals[] = {SIGINT, SIGPIPE, SIGXFSZ};
 
+/* Why Python's initialization failed, once it has: it is not tried again. */
+static char failed_start[sizeof load_error];
+
 static int start_python(void) {
     static _Alignas(16) unsigned char config[1 << 14]; /* PyConfig is < 1 KiB in every 3.x */
     /* The configuration Py_Initialize itself uses (it leaves the host's C stdio alone; the public
@@ -426,6 +429,10 @@ static int start_python(void) {
         append_error("fmi2_status_shim: Python cannot start: %s%s", why, NULL);
         return 0;
     }
+    if (failed_start[0] != '\0') { /* a second try after a failed one could crash the host */
+        append_error("%s%s", failed_start, NULL);
+        return 0;
+    }
     for (i = 0; i < sizeof host_signals / sizeof host_signals[0]; ++i)
         sigaction(host_signals[i], NULL, &saved[i]);
     init_config(config);
@@ -443,6 +450,7 @@ static int start_python(void) {
                      "(python3 -c \"import sys; print(sys.base_prefix)\"), or unset it, and PYTHONPATH to "
                      "the site-packages folder with numpy.",
                      NULL);
+        snprintf(failed_start, sizeof failed_start, "%s", load_error);
         return 0;
     }
     py.SaveThread(); /* the initializing thread keeps its (main) thread state, without the GIL */
