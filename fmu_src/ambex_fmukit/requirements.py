@@ -13,8 +13,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-# In an FMU the kit lives in resources/<kit>/, next to requirements.txt; from a source tree there is none.
-REQUIREMENTS_FILE = Path(__file__).resolve().parents[1] / "requirements.txt"
+# In an FMU the kit lives in resources/<kit>/, next to requirements.txt and pythonfmu's slavemodule.txt;
+# installed or in a source tree, its folder is no FMU's and states nothing.
+RESOURCES = Path(__file__).resolve().parents[1]
+REQUIREMENTS_FILE = RESOURCES / "requirements.txt"
+IN_AN_FMU = (RESOURCES / "slavemodule.txt").is_file()
 
 
 @dataclass(frozen=True)
@@ -47,7 +50,7 @@ def read_requirements(path: Path = REQUIREMENTS_FILE) -> list[Requirement]:
 
 # Those of the FMU that imported this package first (FMUs of one build share it); an instance reads its
 # own FMU's file (AmbexSlave), since test FMUs of the same build may state none.
-REQUIREMENTS = read_requirements()
+REQUIREMENTS = read_requirements() if IN_AN_FMU else []
 
 
 def importable(module: str) -> bool:
