@@ -1,0 +1,39 @@
+/* BiasCurrent: the simplest AMB controller, both coils at a constant bias current once switched on.
+ * The native twin of fmu_src/ambex_bias_current.py. */
+#include "ambex_fmi2.h"
+
+/* value references, in the order of the modelDescription */
+enum { V_i_bias, V_t_on, V_enabled, V_i1, V_i2, N_VARIABLES };
+
+static const AmbexVariable variables[N_VARIABLES] = {
+    {"i_bias", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 1.0, AMBEX_ANY, 0.0},
+    {"t_on", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "s", 0.0, AMBEX_ANY, 0.0},
+    {"enabled", AMBEX_BOOLEAN, AMBEX_PARAMETER, AMBEX_TUNABLE, "", 1.0, AMBEX_ANY, 0.0},
+    {"i1", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0},
+    {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0},
+};
+
+static fmi2Status nothing(AmbexInstance *inst)
+{
+    (void)inst;
+    return fmi2OK;
+}
+
+static fmi2Status step(AmbexInstance *inst, double t, double h)
+{
+    (void)inst;
+    (void)t;
+    (void)h;
+    return fmi2OK;
+}
+
+/* i = i_bias from t_on on, if enabled; 0 otherwise */
+static void calculate(AmbexInstance *inst)
+{
+    double *v = inst->v;
+    const double i = (v[V_enabled] != 0.0 && inst->time >= v[V_t_on]) ? v[V_i_bias] : 0.0;
+    v[V_i1] = i;
+    v[V_i2] = i;
+}
+
+const AmbexModel ambex_model = {"BiasCurrent", variables, N_VARIABLES, 0, nothing, nothing, NULL, step, calculate};

@@ -1,0 +1,32 @@
+/* The bearing's parameters as BearingPedestal and Bearing declare them: their joint checks, the defect
+ * table and the packed form the equations read (ambex_model.parameters.plant_from_named,
+ * dynamics.pack_plant, catalog.bearing_characteristics). Shared by the two models, FMI-free except for
+ * the error messages, which name the parameter and its allowed range as the Python build does. */
+#ifndef AMBEX_PLANT_H
+#define AMBEX_PLANT_H
+
+#include "ambex_fmi2.h"
+#include "physics.h"
+
+/* The bearing's named parameters, read from an instance's values. */
+typedef struct {
+    int n_balls;
+    double R, r, d_b, D, alpha, K_b, r_0, m_s, c_s, m_p, K_p, c_p, g, dent_length, dent_phase, shaft_speed, F_u;
+} AmbexPlantValues;
+
+/* What the equations read, owned by the instance (inst->data). */
+typedef struct {
+    AmbexBearing bearing;
+    AmbexPlantMasses masses;
+    double storage[]; /* 4 * n_balls doubles behind the bearing's ball arrays */
+} AmbexPlantData;
+
+/* Check the values together (plant_from_named, PlantParameters.check) and pack them into a new
+ * inst->data; fmi2Error with the message naming the first parameter out of range. */
+fmi2Status ambex_plant_pack(AmbexInstance *inst, const AmbexPlantValues *v);
+
+/* The calculated parameters f_r, f_BPFI, f_BPFO, f_BSF, f_FTF, dent_depth, dent_arc (in this order);
+ * NaN where the values admit none. */
+void ambex_plant_characteristics(const AmbexPlantValues *v, double out[7]);
+
+#endif
