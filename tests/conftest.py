@@ -4,6 +4,9 @@ Kept generic so that any test (foundation, master, SSP) can reuse it:
 
 - ``fmu_dir``   session-scoped folder holding every FMU of ``ambex.bearing.build.FMUS`` (BearingPedestal, AmbActuator,
                 BiasCurrent, Bearing, Pedestal), built with ``ambex.bearing.build.build_fmu`` (the FMUs only, not the SSP);
+                a module that sets ``FMU_BUILDS = ("python", "native")`` gets its tests run against both builds
+                (``fmu_build`` says which; the native one from ``build_native_fmu``), others the Python build only;
+- ``python_fmu_dir``, ``native_fmu_dir``  the two builds' folders, for tests that compare them;
 - ``fmu_paths`` the same as ``{model identifier: path}``;
 - ``open_fmu``  a factory ``open_fmu(path, start_values=None, initialize=True, instance_name=None)`` returning
                 an :class:`FmuInstance` (a fresh extraction, instantiated through ``fmpy.fmi2.FMU2Slave``
@@ -37,9 +40,21 @@ FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 
 
 # --------------------------------------------------------------------------------------------- building
+def pytest_generate_tests(metafunc):
+    builds = getattr(metafunc.module, "FMU_BUILDS", None)
+    if builds and "fmu_build" in metafunc.fixturenames:
+        metafunc.parametrize("fmu_build", builds, scope="session")
+
+
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory) -> Path:
-    """A folder with the ambex FMUs, built once per test session with ``build_fmu``."""
+def fmu_build() -> str:
+    """The build under test where a module does not ask for both: the Python one."""
+    return "python"
+
+
+@pytest.fixture(scope="session")
+def python_fmu_dir(tmp_path_factory) -> Path:
+    """A folder with the ambex FMUs (Python build), built once per test session with ``build_fmu``."""
     from ambex.bearing.build import FMUS, build_fmu
 
     out = tmp_path_factory.mktemp("ambex_fmus")
@@ -47,6 +62,24 @@ def fmu_dir(tmp_path_factory) -> Path:
         path = build_fmu(source, out)
         assert path == out / f"{source.model_identifier}.fmu", path
     return out
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir(tmp_path_factory) -> Path:
+    """A folder with the native (C) ambex FMUs, built once per test session with ``build_native_fmu``."""
+    from ambex.bearing.build import FMUS, build_native_fmu
+
+    out = tmp_path_factory.mktemp("ambex_native_fmus")
+    for source in FMUS:
+        path = build_native_fmu(source, out)
+        assert path == out / f"{source.model_identifier}.fmu", path
+    return out
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(request, fmu_build) -> Path:
+    """The folder of the build under test (see the module docstring)."""
+    return request.getfixturevalue(f"{fmu_build}_fmu_dir")
 
 
 @pytest.fixture(scope="session")

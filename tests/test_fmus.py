@@ -19,6 +19,9 @@ from fmpy.validation import validate_fmu
 
 from conftest import FMI2_ERROR, FMI2_FATAL, all_finite
 
+# Every test here runs against the Python (pythonfmu) and the native (C) build; see conftest.py.
+FMU_BUILDS = ("python", "native")
+
 # Table 2 / Table 1, written out here
 M_S, M_P, K_P, G = 1.2, 2.0, 1.5e7, 9.81
 F_S = 30.0

@@ -28,6 +28,9 @@ from ambex_model import split as sp
 from ambex_model.amb import amb_forces
 from ambex_model.parameters import PLANT_DEFAULTS as D0, amb_from_named, plant_from_named
 
+# Every test here runs against the Python (pythonfmu) and the native (C) build; see conftest.py.
+FMU_BUILDS = ("python", "native")
+
 H = 5e-5
 BPFI = 176.5
 K_P_STIFF = 4.5e7  # the swapped-in pedestal: three times stiffer than Table 2's

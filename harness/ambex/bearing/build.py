@@ -140,7 +140,8 @@ def ensure_built(out_dir: Path = DEFAULT_OUT, quiet: bool = False) -> Path:
         if not quiet:
             why = "the sources changed since the last build" if (out_dir / STAMP).exists() else "not built yet"
             print(f"building the FMUs and systems into {out_dir} ({why})")
-        build_all(out_dir, quiet=quiet)
+        # Without the reference results (a run of each FMU): `ambex build` writes those.
+        build_all(out_dir, quiet=quiet, reference=False)
     return out_dir
 
 
