@@ -25,14 +25,20 @@ __all__ = ["Simulation", "load_system", "run_system", "reference", "Results", "C
            "IncompatibleComponent", "__version__"]
 
 
-def load_system(path: "Path | str | None" = None) -> Simulation:
+def load_system(path: "Path | str | None" = None, *, build: str | None = None) -> Simulation:
     """Load an .ssp archive or an .ssd file (next to its FMUs); None or "default": the shipped system,
-    built first if build/fmus is missing or older than the sources."""
+    built first if build/fmus is missing or older than the sources.
+
+    `build` chooses the FMUs of the shipped system: "python" (pythonfmu, the default) or "native" (C, no
+    Python inside the FMUs; same variables and results, faster). It applies to "default" only.
+    """
     from .engine import simulation
 
     if path is None or str(path) == "default":
-        from .bearing.build import default_ssp_path
-        path = default_ssp_path(build_if_missing=True)
+        from .bearing.build import DEFAULT_BUILD, default_ssp_path
+        path = default_ssp_path(build_if_missing=True, build=build or DEFAULT_BUILD)
+    elif build is not None:
+        raise ValueError(f"build = {build!r} applies to the shipped system only, not to {path}")
     return simulation.load_system(path)
 
 

@@ -10,6 +10,7 @@ examples:
   ambex paper                                  reproduce Fig. 5 of the paper into out/paper
   ambex build                                  build the FMUs and ambex.ssp into build/fmus
   ambex run default --stop-time 0.2            run the shipped system (BearingPedestal + AmbActuator + BiasCurrent)
+  ambex run default --build native             the same with the native (C) FMUs of build/fmus/native
   ambex run build/fmus/ambex.ssp --set BiasCurrent.i_bias=0.5 --record BearingPedestal.a_y_p
   ambex run default --replace BiasCurrent=my_controller.fmu --algorithm gauss-seidel
   ambex diagnose out/results.csv --signal BearingPedestal.a_y_p --rpm 1800
@@ -80,6 +81,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for results.csv and results.json (default: ./ambex-run)")
     p.add_argument("--name", default="results", help="file name stem of the results (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--build", choices=("python", "native"), default=None,
+                   help="FMUs of the shipped system ('default' only): python (pythonfmu, the default) or native (C)")
 
 
 def run_command(args) -> int:
@@ -89,7 +92,7 @@ def run_command(args) -> int:
     from .engine.run import SimulationError
 
     try:
-        sim = load_system(args.system)
+        sim = load_system(args.system, build=args.build)
         for item in args.replace:
             comp, sep, path = item.partition("=")
             if not sep:

@@ -59,12 +59,14 @@ def python_model_description(source: FmuSource):
     return slave.to_xml()
 
 
-def build_native_fmu(source: FmuSource, out_dir: Path, *, reference: bool = False) -> Path:
-    """Build the native (C) twin of `source` into `out_dir`; with `reference`, add its <model>_ref.csv."""
+def build_native_fmu(source: FmuSource, out_dir: Path, *, reference: bool = False,
+                     extra_flags: tuple[str, ...] = ()) -> Path:
+    """Build the native (C) twin of `source` into `out_dir`; with `reference`, add its <model>_ref.csv.
+    `extra_flags` go to the compiler (the tests build with AddressSanitizer)."""
     from ..fmubuild.native_fmu import add_reference_result, build_native_fmu as package
 
     fmu = package(source.model_identifier, [NATIVE_SRC / name for name in source.native],
-                  python_model_description(source), out_dir)
+                  python_model_description(source), out_dir, extra_flags=extra_flags)
     if reference:
         add_reference_result(fmu, source.model_identifier)
     return fmu
@@ -189,13 +191,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     build_all(args.out, quiet=args.quiet, reference=not args.no_reference)
     return 0
-
-
-def add_build_switch(parser: argparse.ArgumentParser) -> None:
-    """The --build option of `ambex run` and `ambex paper`."""
-    parser.add_argument("--build", choices=BUILDS, default=DEFAULT_BUILD,
-                        help=f"which FMUs the shipped system uses: python (pythonfmu, build/fmus) or native (C, "
-                             f"build/fmus/native); default: {DEFAULT_BUILD}")
 
 
 def default_ssp_path(build_if_missing: bool = False, quiet: bool = True, build: str = DEFAULT_BUILD) -> Path:

@@ -326,12 +326,15 @@ def _fig_zoom(path: Path, spectra: dict, cases: dict, fr: float, bpfi: float) ->
 
 
 # ------------------------------------------------------------------------------------------ driver
-def _system_path(system_path, quiet: bool) -> Path:
-    from .build import DEFAULT_OUT, ensure_built
+def _system_path(system_path, quiet: bool, build: str | None = None) -> Path:
+    from .build import DEFAULT_OUT, build_dir, ensure_built
 
     if system_path is None:
         # The shipped system, rebuilt if build/fmus is missing or older than the sources.
-        return ensure_built(DEFAULT_OUT, quiet=quiet) / "ambex.ssp"
+        ensure_built(DEFAULT_OUT, quiet=quiet)
+        return build_dir(build or "python", DEFAULT_OUT) / "ambex.ssp"
+    if build is not None:
+        raise ValueError(f"--build applies to the shipped system only, not to --system {system_path}")
     path = Path(system_path)
     if not path.exists():
         if path.name != "ambex.ssp":
@@ -342,7 +345,7 @@ def _system_path(system_path, quiet: bool) -> Path:
 
 def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: float = 5e-5,
               window: tuple[float, float] = (0.6, 1.2), progress: bool = True, quiet: bool = False,
-              algorithm: str = "jacobi") -> dict:
+              algorithm: str = "jacobi", build: str | None = None) -> dict:
     """Run the paper's Fig. 5 scenario with and without AMB force, write CSVs, figures and summary.json.
 
     Parameters
@@ -361,6 +364,8 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
         Print nothing.
     algorithm : str
         Master algorithm ("jacobi" or "gauss-seidel").
+    build : str or None
+        FMUs of the shipped system (with `system_path` None): "python" (default) or "native".
 
     Returns
     -------
@@ -372,7 +377,7 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = _system_path(system_path, quiet)
+    path = _system_path(system_path, quiet, build)
     system = read_system(path)
     rpm = PAPER["shaft_speed_rpm"]
     fr = rpm / 60.0
@@ -521,11 +526,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                         help="master algorithm (default: jacobi)")
     parser.add_argument("--quiet", action="store_true", help="print nothing")
+    parser.add_argument("--build", choices=("python", "native"), default=None,
+                        help="FMUs of the shipped system: python (pythonfmu, the default) or native (C, "
+                             "build/fmus/native)")
 
 
 def run(args) -> int:
+    if args.build is not None and args.system is not None:
+        import sys
+        print(f"ambex paper: --build applies to the shipped system only, not to --system {args.system}",
+              file=sys.stderr)
+        return 2
     reproduce(args.out, system_path=args.system, algorithm=args.algorithm, progress=not args.quiet,
-              quiet=args.quiet)
+              quiet=args.quiet, build=args.build)
     return 0
 
 
