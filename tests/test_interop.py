@@ -10,6 +10,9 @@ from ambex.bearing.systems import write_default_ssp
 
 libcosimpy = pytest.importorskip("libcosimpy", reason="libcosimpy (pip install libcosimpy) is needed for interop")
 
+# The shipped system of both builds (issue 8: the native FMUs in libcosim).
+FMU_BUILDS = ("python", "native")
+
 RECORD = [("BearingPedestal", "a_y_p"), ("BearingPedestal", "y_p"), ("AmbActuator", "F_MY")]
 
 
