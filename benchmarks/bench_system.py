@@ -75,7 +75,7 @@ def main(argv=None) -> int:
 
     stop, h = args.stop_time, 5e-5
     with tempfile.TemporaryDirectory() as tmp:
-        build_all(Path(tmp), quiet=True)
+        build_all(Path(tmp), quiet=True, reference=False)
         ssp = Path(tmp) / "ambex.ssp"
         sim = load_system(ssp)
         sim.run(stop_time=0.01)  # numba cache warm, modules imported
