@@ -428,3 +428,46 @@ def test_native_system_in_the_ecos_command_line(ssps, master_rms, tmp_path):
     ratio = rms(a) / master_rms
     print(f"ecos CLI / ambex master a_y_p RMS: {ratio:.5f}")
     assert abs(ratio - 1.0) < 0.01
+
+
+# ============================================================================ the build switch
+@pytest.fixture
+def shipped(python_fmu_dir, native_fmu_dir, tmp_path, monkeypatch):
+    """A current build/fmus (both builds, their systems, the source stamp) in a temporary folder."""
+    import shutil
+
+    from ambex.bearing import build
+
+    out = tmp_path / "fmus"
+    for src, dst in ((python_fmu_dir, out), (native_fmu_dir, out / "native")):
+        dst.mkdir(parents=True)
+        for model in MODELS:
+            shutil.copy2(src / f"{model}.fmu", dst)
+        write_default_ssp(dst)
+        write_split_ssp(dst)
+    (out / build.STAMP).write_text(build.source_digest())
+    monkeypatch.setattr(build, "DEFAULT_OUT", out)
+    return out
+
+
+def test_build_switch_of_the_api_and_the_cli(shipped, tmp_path, capsys):
+    import ambex
+    from ambex.cli import main
+
+    guids = {read_model_description(str(f)).guid: build for build, folder in (("python", shipped),
+                                                                               ("native", shipped / "native"))
+             for f in folder.glob("*.fmu")}
+    assert len(guids) == 2 * len(MODELS)
+    for build, expected in (("python", "python"), ("native", "native"), (None, "python")):
+        sim = ambex.load_system("default", build=build)
+        used = {guids[read_model_description(str(c.fmu_path)).guid] for c in sim.system.components}
+        assert used == {expected}, build
+    out = tmp_path / "run"
+    assert main(["run", "default", "--build", "native", "--stop-time", "0.01", "--quiet", "--out", str(out)]) == 0
+    assert (out / "results.csv").is_file()
+    assert main(["run", str(shipped / "ambex.ssp"), "--build", "native", "--quiet"]) == 2
+    assert main(["paper", "--system", str(shipped / "ambex.ssp"), "--build", "native", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "applies to the shipped system only" in err and "Traceback" not in err
+    with pytest.raises(ValueError, match="build = 'c' is outside its allowed range: one of python, native"):
+        ambex.load_system("default", build="c")

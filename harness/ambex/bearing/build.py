@@ -39,11 +39,12 @@ FMUS = (
 )
 
 
-def build_dir(build: str = DEFAULT_BUILD, out_dir: Path = DEFAULT_OUT) -> Path:
-    """Where `build` ("python" or "native") puts its FMUs and SSPs under `out_dir`."""
+def build_dir(build: str = DEFAULT_BUILD, out_dir: Path | None = None) -> Path:
+    """Where `build` ("python" or "native") puts its FMUs and SSPs under `out_dir` (default build/fmus)."""
     if build not in BUILDS:
         raise ValueError(f"build = {build!r} is outside its allowed range: one of {', '.join(BUILDS)}")
-    return Path(out_dir) if build == "python" else Path(out_dir) / NATIVE_SUBDIR
+    out_dir = Path(DEFAULT_OUT if out_dir is None else out_dir)
+    return out_dir if build == "python" else out_dir / NATIVE_SUBDIR
 
 
 def python_model_description(source: FmuSource):

@@ -327,19 +327,19 @@ def _fig_zoom(path: Path, spectra: dict, cases: dict, fr: float, bpfi: float) ->
 
 # ------------------------------------------------------------------------------------------ driver
 def _system_path(system_path, quiet: bool, build: str | None = None) -> Path:
-    from .build import DEFAULT_OUT, build_dir, ensure_built
+    from . import build as builder
 
     if system_path is None:
         # The shipped system, rebuilt if build/fmus is missing or older than the sources.
-        ensure_built(DEFAULT_OUT, quiet=quiet)
-        return build_dir(build or "python", DEFAULT_OUT) / "ambex.ssp"
+        builder.ensure_built(builder.DEFAULT_OUT, quiet=quiet)
+        return builder.build_dir(build or builder.DEFAULT_BUILD) / "ambex.ssp"
     if build is not None:
         raise ValueError(f"--build applies to the shipped system only, not to --system {system_path}")
     path = Path(system_path)
     if not path.exists():
         if path.name != "ambex.ssp":
             raise FileNotFoundError(f"system not found: {path}")
-        ensure_built(path.parent, quiet=quiet)
+        builder.ensure_built(path.parent, quiet=quiet)
     return path
 
 
