@@ -3,7 +3,7 @@
 What it adds to pythonfmu 0.7.0:
 - a modelDescription with UnitDefinitions, a unit and description on every Real, min/max, and a
   ModelStructure whose Outputs list their true direct-feedthrough dependencies and whose InitialUnknowns
-  list every output and calculated parameter;
+  list every output and calculated parameter with the inputs and parameters it depends on;
 - checked sets: a value outside its range is refused with a message naming the variable and the range;
 - the convention that makes an error an fmi2Error rather than pythonfmu's fmi2Fatal: the message is
   logged with status Error before raising (see fmi2_status_shim.c, which maps it);
@@ -25,6 +25,8 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real
 from xml.etree.ElementTree import Element, SubElement
 
+from ._version import __version__
+from .requirements import description_line, missing_recommended
 from .units import UNITS
 from .variables import VarSpec
 
@@ -47,8 +49,8 @@ class AmbexSlave(_PythonFmuSlave):
         super().__init__(**kwargs)
         self.author = "ambex developers"
         self.license = "MIT"
-        self.version = "0.1.0"
-        self.description = self.model_description
+        self.version = __version__
+        self.description = " ".join(filter(None, (self.model_description, description_line())))
         self.specs: dict[str, VarSpec] = {}
         self._spec_by_vr: dict[int, VarSpec] = {}
         self._real_getters: dict[int, Any] = {}
@@ -58,6 +60,8 @@ class AmbexSlave(_PythonFmuSlave):
         self._input_hook = self._find_input_hook()
         self.time = 0.0
         self.initialized = False
+        for text in missing_recommended():
+            self.log(f"{self.instance_name}: {text}", Fmi2Status.warning, "logStatusWarning")
 
     # ------------------------------------------------------------------ declarations
     def declare(self, name: str, type: str, causality: str, description: str, *, unit: str | None = None,
@@ -396,7 +400,7 @@ class AmbexSlave(_PythonFmuSlave):
         cosim.set("canGetAndSetFMUstate", "true")
         cosim.set("canSerializeFMUstate", "true")
         cosim.set("canHandleVariableCommunicationStepSize", "true")
-        cosim.set("needsExecutionTool", "false")
+        cosim.set("needsExecutionTool", "true")  # a Python with the packages of resources/requirements.txt
         children = list(root)
         insert_at = 1 + children.index(cosim)
         used = sorted({s.unit for s in self.specs.values() if s.unit})
@@ -457,9 +461,16 @@ class AmbexSlave(_PythonFmuSlave):
                    and s.initial in ("approx", "calculated")]
         if initial:
             node = SubElement(structure, "InitialUnknowns")
+            # FMI 2.0 reads a missing `dependencies` as "all knowns", inputs included, which makes an importer
+            # see algebraic loops through every connection (OMSimulator does). In initialization mode an
+            # output depends on the inputs it feeds through (`depends_on`, the same law as when stepping) and
+            # possibly on any parameter (listed all: a superset, never a missing dependency); a calculated
+            # parameter on parameters only.
+            parameters = [index[p.name] for p in ordered if p.causality == "parameter"]
             for s in initial:
-                # Initial values may depend on any parameter; leaving out `dependencies` says exactly that.
-                SubElement(node, "Unknown", {"index": str(index[s.name])})
+                inputs = [index[d] for d in s.depends_on] if s.causality == "output" else []
+                deps = " ".join(str(i) for i in sorted(set(parameters + inputs)))
+                SubElement(node, "Unknown", {"index": str(index[s.name]), "dependencies": deps})
         return root
 
 
