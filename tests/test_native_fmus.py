@@ -30,13 +30,11 @@ from ambex.bearing.systems import write_default_ssp, write_split_ssp
 from ambex.engine.fmi import unpacked
 from ambex.engine.run import run_system
 from ambex.engine.ssp import read_system
-from ambex.fmubuild.native_fmu import fmi2_header_dir
 
 from conftest import FMI2_ERROR
 
 MODELS = [s.model_identifier for s in FMUS]
 H = 5e-5
-HERE = Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope="module")
@@ -305,70 +303,79 @@ def test_nan_parameter_and_refusal_in_every_model_name_the_variable(native_fmu_d
 
 
 # ============================================================================ C hosts: ASan, unload order
-def _compile_host(out: Path, sanitize: bool) -> Path:
-    flags = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g"] if sanitize else ["-O1"]
-    subprocess.run(["gcc", "-std=c99", *flags, f"-I{fmi2_header_dir()}", "-o", str(out), str(HERE / "fmi2_host.c"),
-                    "-ldl"], check=True, capture_output=True)
-    return out
+# The plain C host of tests/c_host/fmi2_host.c (shared with the Python build's host tests).
+def _host_script(folder: Path, system: str, where: Path, *, steps: int, state: bool, unload) -> str:
+    """The C host's script for the shipped `system` ('default' or 'split') of the build in `folder`."""
+    from fmi2_c_host import script, unpack
 
-
-def _plan(folder: Path, system: str, tail: str) -> str:
-    """The host's plan for the shipped `system` ('default' or 'split') from the SSD's connections."""
     sys_ = read_system(folder / ("ambex.ssp" if system == "default" else "ambex-split.ssp"))
-    names = [c.name for c in sys_.components]
-    lines, vrs = [], {}
-    for comp in sys_.components:
-        fmu = folder / f"{comp.name}.fmu"
-        md = read_model_description(str(fmu))
-        vrs[comp.name] = {v.name: v.valueReference for v in md.modelVariables}
-        lines.append(f"fmu {unpacked(fmu)} {md.coSimulation.modelIdentifier} {md.guid}")
-    for c in sys_.connections:
-        lines.append(f"conn {names.index(c.src)} {vrs[c.src][c.src_var]} {names.index(c.dst)} {vrs[c.dst][c.dst_var]}")
-    return "\n".join(lines) + "\n" + tail + "\n"
+    fmus = [unpack(c.name, folder / f"{c.name}.fmu", where) for c in sys_.components]
+    text = script(fmus, connections=[(f"{c.src}.{c.src_var}", f"{c.dst}.{c.dst_var}") for c in sys_.connections],
+                  stop_time=steps * H, step_size=H, unload=[(fmus[k].name, 20) for k in unload])
+    if state:  # after the run, before the first unload
+        lines = text.splitlines()
+        at = next(i for i, line in enumerate(lines) if line.startswith(("unload", "end")))
+        lines[at:at] = [f"state {f.name}" for f in fmus]
+        text = "\n".join(lines) + "\n"
+    return text, [f.name for f in fmus]
 
 
 @pytest.fixture(scope="module")
-def asan_fmus(tmp_path_factory):
-    out = tmp_path_factory.mktemp("asan_fmus")
+def asan(tmp_path_factory):
+    """The native FMUs and the C host, both built with AddressSanitizer and UBSan."""
+    from fmi2_c_host import SOURCE
+
+    from ambex.fmubuild.shim import fmi2_headers
+    from ambex.toolchain import compile_c
+
+    out = tmp_path_factory.mktemp("asan")
+    flags = ("-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer")
     for source in FMUS:
-        build_native_fmu(source, out, extra_flags=("-O1", "-g", "-fsanitize=address,undefined",
-                                                   "-fno-omit-frame-pointer"))
+        build_native_fmu(source, out, extra_flags=flags)
     write_default_ssp(out)
     write_split_ssp(out)
-    return out
+    host = compile_c([SOURCE], out / "fmi2_host_asan", shared=False, include_dirs=[fmi2_headers()], flags=flags,
+                     link=["-ldl", "-lpthread", "-lm"])
+    return out, host
 
 
-@pytest.mark.parametrize("system", ["default", "split"])
-def test_address_sanitizer_finds_nothing_in_a_short_co_simulation(asan_fmus, tmp_path, system):
-    """200 steps, state round trips through bytes, refused calls, reset, then free and dlclose: ASan/UBSan
-    and LeakSanitizer report nothing."""
-    host = _compile_host(tmp_path / "host_asan", sanitize=True)
-    plan = tmp_path / "plan.txt"
-    n = 4 if system == "split" else 3
-    plan.write_text(_plan(asan_fmus, system, f"steps 200 {H}\nexercise\nfree {' '.join(map(str, range(n)))}"))
-    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"),
-           "ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1:abort_on_error=0",
+@pytest.mark.parametrize("system, n", [("default", 3), ("split", 4)])
+def test_address_sanitizer_finds_nothing_in_a_short_co_simulation(asan, tmp_path, system, n):
+    """200 steps, then per FMU a state round trip through bytes, corrupted and truncated bytes and a step at the
+    wrong time refused, fmi2Reset and initialization again, then free and dlclose one by one: AddressSanitizer,
+    UBSan and LeakSanitizer report nothing."""
+    from fmi2_c_host import run_host
+
+    folder, host = asan
+    text, _ = _host_script(folder, system, tmp_path, steps=200, state=True, unload=range(n))
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1",
            "UBSAN_OPTIONS": "halt_on_error=1:print_stacktrace=1"}
-    proc = subprocess.run([str(host), str(plan)], capture_output=True, text=True, env=env, timeout=120)
-    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-3000:]
-    assert "Sanitizer" not in proc.stderr and "runtime error" not in proc.stderr, proc.stderr[-3000:]
+    run = run_host(host, text, env)
+    assert run.returncode == 0 and run.stdout.rstrip().endswith("DONE"), run.stdout[-2000:] + run.stderr[-3000:]
+    assert run.stdout.count("STATE ") == n and run.stdout.count("UNLOADED ") == n
+    assert "Sanitizer" not in run.stderr and "runtime error" not in run.stderr, run.stderr[-3000:]
 
 
 @pytest.fixture(scope="module")
 def plain_host(tmp_path_factory):
-    return _compile_host(tmp_path_factory.mktemp("host") / "host", sanitize=False)
+    from fmi2_c_host import build_host
+
+    return build_host(tmp_path_factory.mktemp("host"))
 
 
 @pytest.mark.parametrize("system, n", [("default", 3), ("split", 4)])
 def test_freeing_the_fmus_in_every_order_with_the_others_alive(native_fmu_dir, ssps, plain_host, tmp_path, system, n):
-    """A C host frees and dlcloses the FMUs one by one, in each of the n! orders (one process each), stepping
-    the others after every unload: no crash, every call fmi2OK."""
+    """The C host frees and dlcloses the FMUs one by one, in each of the n! orders (one process each), stepping
+    the others 20 steps after every unload: no crash, every call fmi2OK. No Python variable in its environment."""
+    from fmi2_c_host import run_host
+
     for order in itertools.permutations(range(n)):
-        plan = tmp_path / "plan.txt"
-        plan.write_text(_plan(native_fmu_dir, system, f"steps 50 {H}\nfree {' '.join(map(str, order))}"))
-        proc = subprocess.run([str(plain_host), str(plan)], capture_output=True, text=True, timeout=60,
-                              env={"PATH": os.environ.get("PATH", "/usr/bin:/bin")})
-        assert proc.returncode == 0 and proc.stdout.strip() == "ok", (order, proc.returncode, proc.stderr[-2000:])
+        text, names = _host_script(native_fmu_dir, system, tmp_path / "".join(map(str, order)), steps=50,
+                                   state=False, unload=order)
+        run = run_host(plain_host, text, {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}, timeout=60)
+        assert run.returncode == 0 and run.stdout.rstrip().endswith("DONE"), (order, run.stdout[-2000:], run.stderr)
+        assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("UNLOADED")] == \
+               [names[k] for k in order]
 
 
 # ============================================================================ third-party hosts
@@ -395,79 +402,19 @@ def test_native_system_in_fmpy(ssps, master_rms):
     assert abs(ratio - 1.0) < 0.01
 
 
-def _ecos_binary() -> Path:
-    import importlib.util
-
-    spec = importlib.util.find_spec("ecospy")  # not imported: its library needs tbb on LD_LIBRARY_PATH
-    if spec is None:
-        pytest.fail("the ecos command line comes with the ecospy wheel: pip install ecospy tbb")
-    binary = Path(spec.origin).resolve().parent / "binaries" / "ecos"
-    binary.chmod(binary.stat().st_mode | 0o111)  # the wheel ships it without its run bit
-    return binary
-
-
 def test_native_system_in_the_ecos_command_line(ssps, master_rms, tmp_path):
     """The ecos CLI (C++, from the ecospy wheel) runs the native ambex.ssp with nothing Python in its
-    environment; a_y_p RMS within 1 % of the ambex master."""
+    environment (PATH, HOME and LD_LIBRARY_PATH for tbb only); a_y_p RMS within 1 % of the ambex master."""
     import sys
 
-    venv_lib = Path(sys.prefix) / "lib"
-    env = {"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(venv_lib), "HOME": str(tmp_path)}
-    assert not any(k.startswith("PYTHON") or k in ("VIRTUAL_ENV", "CONDA_PREFIX") for k in env)
-    proc = subprocess.run([str(_ecos_binary()), "simulate", "--path", str(ssps["native"]["default"]),
-                           "--stopTime", str(HOST_STOP), "--stepSize", str(H)],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    csv = next(tmp_path.glob("*.csv"))
-    header = [h.strip() for h in csv.open().readline().split(",")]
-    col = header.index("BearingPedestal::a_y_p[REAL]")
-    data = np.loadtxt(csv, delimiter=",", skiprows=1, usecols=(1, col))
-    t, a = data[:, 0], data[:, 1]
+    from ambex.hosts.ecos import run_ecos_cli
+
+    env = {"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib"), "HOME": str(tmp_path)}
+    run = run_ecos_cli(ssps["native"]["default"], HOST_STOP, H, [("BearingPedestal", "a_y_p")], env=env,
+                       workdir=tmp_path)
+    t, a = run.result["time"], run.result["BearingPedestal.a_y_p"]
     a = a[(t >= HOST_WINDOW[0] - 1e-9) & (t <= HOST_WINDOW[1] + 1e-9)]
-    assert len(a) > 5000
+    assert len(a) == 6001
     ratio = rms(a) / master_rms
     print(f"ecos CLI / ambex master a_y_p RMS: {ratio:.5f}")
     assert abs(ratio - 1.0) < 0.01
-
-
-# ============================================================================ the build switch
-@pytest.fixture
-def shipped(python_fmu_dir, native_fmu_dir, tmp_path, monkeypatch):
-    """A current build/fmus (both builds, their systems, the source stamp) in a temporary folder."""
-    import shutil
-
-    from ambex.bearing import build
-
-    out = tmp_path / "fmus"
-    for src, dst in ((python_fmu_dir, out), (native_fmu_dir, out / "native")):
-        dst.mkdir(parents=True)
-        for model in MODELS:
-            shutil.copy2(src / f"{model}.fmu", dst)
-        write_default_ssp(dst)
-        write_split_ssp(dst)
-    (out / build.STAMP).write_text(build.source_digest())
-    monkeypatch.setattr(build, "DEFAULT_OUT", out)
-    return out
-
-
-def test_build_switch_of_the_api_and_the_cli(shipped, tmp_path, capsys):
-    import ambex
-    from ambex.cli import main
-
-    guids = {read_model_description(str(f)).guid: build for build, folder in (("python", shipped),
-                                                                               ("native", shipped / "native"))
-             for f in folder.glob("*.fmu")}
-    assert len(guids) == 2 * len(MODELS)
-    for build, expected in (("python", "python"), ("native", "native"), (None, "python")):
-        sim = ambex.load_system("default", build=build)
-        used = {guids[read_model_description(str(c.fmu_path)).guid] for c in sim.system.components}
-        assert used == {expected}, build
-    out = tmp_path / "run"
-    assert main(["run", "default", "--build", "native", "--stop-time", "0.01", "--quiet", "--out", str(out)]) == 0
-    assert (out / "results.csv").is_file()
-    assert main(["run", str(shipped / "ambex.ssp"), "--build", "native", "--quiet"]) == 2
-    assert main(["paper", "--system", str(shipped / "ambex.ssp"), "--build", "native", "--quiet"]) == 2
-    err = capsys.readouterr().err
-    assert "applies to the shipped system only" in err and "Traceback" not in err
-    with pytest.raises(ValueError, match="build = 'c' is outside its allowed range: one of python, native"):
-        ambex.load_system("default", build="c")

@@ -12,6 +12,8 @@
  *   run <stop time> <step size> <threaded 0|1>        initialize and step all FMUs (threaded: the steps
  *                                                     run in a second host thread)
  *   unload <fmu> <steps after>                        free and dlclose it, then step the others on
+ *   state <fmu>                                       after run: FMU state through bytes, corrupted and
+ *                                                     truncated bytes refused, fmi2Reset, initialized again
  *   end
  * Exit status: 0 ok, 2 bad script or missing symbol, 3 an FMI call failed (status > fmi2Warning).
  */
@@ -46,6 +48,17 @@ typedef struct {
     fmi2GetRealTYPE *GetReal;
     fmi2DoStepTYPE *DoStep;
 } Fmu;
+
+/* the FMU-state functions, resolved only by the `state` command (not every FMU has them) */
+typedef struct {
+    fmi2GetFMUstateTYPE *GetFMUstate;
+    fmi2SetFMUstateTYPE *SetFMUstate;
+    fmi2FreeFMUstateTYPE *FreeFMUstate;
+    fmi2SerializedFMUstateSizeTYPE *SerializedFMUstateSize;
+    fmi2SerializeFMUstateTYPE *SerializeFMUstate;
+    fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
+    fmi2ResetTYPE *Reset;
+} StateApi;
 
 typedef struct { int src, dst; fmi2ValueReference src_vr, dst_vr; } Conn;
 typedef struct { int fmu; fmi2ValueReference vr; double sum_sq; long n; double seen[4096]; long distinct; } Record;
@@ -225,6 +238,53 @@ static void unload(const char *name, long steps_after) {
     step_all(steps_after);
 }
 
+static void expect_refused(fmi2Status st, const char *what, const Fmu *f) {
+    if (st != fmi2Error) {
+        printf("NOT REFUSED %s %s status %d\n", what, f->name, (int)st);
+        fflush(stdout);
+        exit(3);
+    }
+}
+
+static void state(const char *name) {
+    Fmu *f = &fmus[find(name)];
+    StateApi api;
+    fmi2FMUstate s = NULL, copy = NULL, bad = NULL;
+    size_t size = 0;
+    fmi2Byte *bytes;
+#define RESOLVE_STATE(sym)                                                    \
+    do {                                                                      \
+        *(void **)&api.sym = dlsym(f->lib, "fmi2" #sym);                      \
+        if (api.sym == NULL) {                                                \
+            printf("MISSING fmi2%s in %s\n", #sym, f->name);                  \
+            exit(2);                                                          \
+        }                                                                     \
+    } while (0)
+    RESOLVE_STATE(GetFMUstate); RESOLVE_STATE(SetFMUstate); RESOLVE_STATE(FreeFMUstate);
+    RESOLVE_STATE(SerializedFMUstateSize); RESOLVE_STATE(SerializeFMUstate); RESOLVE_STATE(DeSerializeFMUstate);
+    RESOLVE_STATE(Reset);
+#undef RESOLVE_STATE
+    check(api.GetFMUstate(f->c, &s), "fmi2GetFMUstate", f);
+    check(api.SerializedFMUstateSize(f->c, s, &size), "fmi2SerializedFMUstateSize", f);
+    bytes = (fmi2Byte *)malloc(size);
+    check(api.SerializeFMUstate(f->c, s, bytes, size), "fmi2SerializeFMUstate", f);
+    check(api.DeSerializeFMUstate(f->c, bytes, size, &copy), "fmi2DeSerializeFMUstate", f);
+    bytes[size / 2] ^= 0x10;
+    expect_refused(api.DeSerializeFMUstate(f->c, bytes, size, &bad), "corrupted state bytes", f);
+    expect_refused(api.DeSerializeFMUstate(f->c, bytes, size / 3, &bad), "truncated state bytes", f);
+    free(bytes);
+    expect_refused(f->DoStep(f->c, t_now + 1.0, h_step, fmi2True), "a step at the wrong time", f);
+    check(api.SetFMUstate(f->c, copy), "fmi2SetFMUstate", f);
+    check(api.FreeFMUstate(f->c, &s), "fmi2FreeFMUstate", f);
+    check(api.FreeFMUstate(f->c, &copy), "fmi2FreeFMUstate", f);
+    check(api.Reset(f->c), "fmi2Reset", f);
+    check(f->SetupExperiment(f->c, fmi2False, 0.0, t_now, fmi2False, 0.0), "fmi2SetupExperiment", f);
+    check(f->EnterInitializationMode(f->c), "fmi2EnterInitializationMode", f);
+    check(f->ExitInitializationMode(f->c), "fmi2ExitInitializationMode", f);
+    printf("STATE %s\n", name);
+    fflush(stdout);
+}
+
 int main(void) {
     char line[8192], a[4096], b[4096], c[4096], d[4096];
     while (fgets(line, sizeof line, stdin) != NULL) {
@@ -246,6 +306,8 @@ int main(void) {
             run(x, y, k);
         } else if (sscanf(line, "unload %4095s %ld", a, &n) == 2) {
             unload(a, n);
+        } else if (sscanf(line, "state %4095s", a) == 1) {
+            state(a);
         } else if (strncmp(line, "end", 3) == 0) {
             break;
         } else if (line[0] != '\n' && line[0] != '#') {

@@ -171,8 +171,12 @@ def _csv_config(record: Sequence[tuple[str, str]]) -> str:
 
 def run_ecos_cli(path: Path | str, stop_time: float, step_size: float, record: Sequence[tuple[str, str]], *,
                  start_time: float = 0.0, parameter_set: str | None = None, workdir: Path | str | None = None,
-                 parallel: bool = True, log_level: str = "warn", timeout: float = 600.0) -> EcosRun:
+                 parallel: bool = True, log_level: str = "warn", timeout: float = 600.0,
+                 env: dict[str, str] | None = None) -> EcosRun:
     """Run ``ecos simulate`` on an ``.ssp`` (or ``.fmu``; its component is then named ``instance``).
+
+    ``env`` is the command line's whole environment (default: :func:`ecos_environment`); FMUs without Python
+    inside need only ``LD_LIBRARY_PATH`` for tbb.
 
     Returns the recorded variables at every communication point (initialized state, then each step), the
     exit status and the log. Raises :class:`EcosError` if ecos fails or wrote no results for ``record``.
@@ -193,7 +197,8 @@ def run_ecos_cli(path: Path | str, stop_time: float, step_size: float, record: S
             cmd += ["--parameterSet", parameter_set]
         if not parallel:
             cmd.append("--noParallel")
-        proc = subprocess.run(cmd, cwd=work, env=ecos_environment(), capture_output=True, text=True,
+        proc = subprocess.run(cmd, cwd=work, env=ecos_environment() if env is None else env, capture_output=True,
+                              text=True,
                               timeout=timeout)
         log = proc.stdout + proc.stderr
         if proc.returncode != 0 or "Unhandled Exception" in log:
