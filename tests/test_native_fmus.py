@@ -302,6 +302,37 @@ def test_nan_parameter_and_refusal_in_every_model_name_the_variable(native_fmu_d
         inst.exit_init()
 
 
+def test_state_machine_is_enforced(native_fmu_dir, open_fmu):
+    """FMI 2.0's co-simulation state machine: a call in the wrong state is fmi2Error naming the state, and
+    leaves the instance able to go on."""
+    p = open_fmu(native_fmu_dir / "BearingPedestal.fmu", initialize=False, instance_name="plant")
+
+    def refused(call, pattern):
+        p.log.clear()
+        with pytest.raises(FMICallException) as exc:
+            call()
+        assert exc.value.status == FMI2_ERROR and any(pattern in m for m in p.log.errors()), p.log.messages
+
+    refused(p.exit_init, "fmi2ExitInitializationMode may not be called in instantiated")
+    refused(lambda: p.fmu.doStep(0.0, 1e-4), "doStep before initialization ended")
+    p.setup()
+    p.enter_init()
+    refused(p.enter_init, "fmi2EnterInitializationMode may not be called in initialization mode")
+    refused(lambda: p.fmu.setupExperiment(startTime=0.0), "fmi2SetupExperiment may not be called in initialization")
+    p.exit_init()
+    refused(p.exit_init, "fmi2ExitInitializationMode may not be called in step mode")
+    p.step(1e-4)
+    p.fmu.terminate()
+    refused(lambda: p.fmu.doStep(1e-4, 1e-4), "fmi2DoStep may not be called in terminated")
+    refused(lambda: p.set(F_MY=1.0), "F_MY cannot be set after fmi2Terminate")
+    assert math.isfinite(p.get("a_y_p"))  # values can still be read
+    p.fmu.reset()
+    p.initialize()
+    p.time = 0.0
+    p.step(1e-4)
+    assert math.isfinite(p.get("a_y_p"))
+
+
 # ============================================================================ C hosts: ASan, unload order
 # The plain C host of tests/c_host/fmi2_host.c (shared with the Python build's host tests).
 def _host_script(folder: Path, system: str, where: Path, *, steps: int, state: bool, unload) -> str:
