@@ -70,6 +70,22 @@ def test_native_agrees_with_python_at_every_step_of_the_paper_scenario(ssps, cas
         assert np.std(py["BearingPedestal.a_y_p"][12000:]) > 0.1
 
 
+@pytest.mark.parametrize("model", ["BearingPedestal", "Bearing"])
+def test_native_agrees_with_python_with_unbalance_and_other_parameters(python_fmu_dir, native_fmu_dir, model):
+    """Off the paper's scenario: unbalance force (the native code skips its sine and cosine when F_u = 0), a
+    shifted dent, another speed, clearance and ball count; every output at every step to 1e-9 relative."""
+    start = {"F_u": 5.0, "dent_phase": 1.0, "shaft_speed": 1500.0, "r_0": 5e-6, "n_balls": 9, "dent_length": 0.3e-3}
+    if model == "Bearing":
+        start.update({"y_p": -2e-6, "v_y_p": 1e-4, "F_MY": -30.0})
+    runs = [simulate_fmu(str(d / f"{model}.fmu"), stop_time=0.1, output_interval=H, start_values=start)
+            for d in (python_fmu_dir, native_fmu_dir)]
+    assert runs[0].dtype.names == runs[1].dtype.names
+    for name in runs[0].dtype.names:
+        a, b = runs[1][name], runs[0][name]
+        assert np.all(np.abs(a - b) <= 1e-9 * np.abs(b)), name
+    assert np.std(runs[0]["F_bx"]) > 0
+
+
 def _leaves(tree, prefix=""):
     if isinstance(tree, dict):
         for k, v in tree.items():

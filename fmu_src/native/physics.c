@@ -209,20 +209,34 @@ int ambex_rk4_combine(int n, double *y, const double *k1, const double *k2, cons
 
 /* ---------------------------------------------------------------- the 4-DOF plant (eqs. 18-21) */
 
+/* The unbalance force F_u (cos wt, sin wt) of eqs. (18)-(19). Without unbalance (the paper's case) the
+ * terms are zeros and their sine and cosine are not computed: adding a zero of either sign to the
+ * other forces changes no nonzero value, so the results are the Python ones to the bit. */
+static void unbalance(const AmbexPlantMasses *m, double wt, double *ux, double *uy)
+{
+    if (m->unbalance_force_n == 0.0) {
+        *ux = *uy = 0.0;
+        return;
+    }
+    *ux = m->unbalance_force_n * cos(wt);
+    *uy = m->unbalance_force_n * sin(wt);
+}
+
 /* dy/dt of eqs. (18)-(21) into dydt; returns (F_bx, F_by) (dynamics.derivatives_into). */
 static void plant_derivatives(double t, const double *y, AmbexBearing *b, const AmbexPlantMasses *m, double fmx,
                               double fmy, double *dydt, double *fbx, double *fby)
 {
     const double ms = m->shaft_mass_kg;
     const double mp = m->pedestal_mass_kg;
-    const double wt = b->shaft_speed_rad_s * t;
+    double ux, uy;
+    unbalance(m, b->shaft_speed_rad_s * t, &ux, &uy);
     ambex_contact_forces(t, y[0] - y[2], y[1] - y[3], b, fbx, fby);
     dydt[0] = y[4];
     dydt[1] = y[5];
     dydt[2] = y[6];
     dydt[3] = y[7];
-    dydt[4] = (m->unbalance_force_n * cos(wt) + fmx - m->bearing_damping * y[4] - *fbx) / ms;           /* (18) */
-    dydt[5] = (m->unbalance_force_n * sin(wt) - ms * m->gravity + fmy - m->bearing_damping * y[5] - *fby) / ms;
+    dydt[4] = (ux + fmx - m->bearing_damping * y[4] - *fbx) / ms;                                      /* (18) */
+    dydt[5] = (uy - ms * m->gravity + fmy - m->bearing_damping * y[5] - *fby) / ms;                    /* (19) */
     dydt[6] = (*fbx - m->pedestal_damping * y[6] - m->pedestal_stiffness * y[2]) / mp;                   /* (20) */
     dydt[7] = (*fby - m->pedestal_damping * y[7] - m->pedestal_stiffness * y[3] - mp * m->gravity) / mp; /* (21) */
 }
@@ -278,13 +292,14 @@ static void shaft_derivatives(double t, const double *y, double t0, const double
 {
     double xp, yp;
     const double ms = m->shaft_mass_kg;
-    const double wt = b->shaft_speed_rad_s * t;
+    double ux, uy;
+    unbalance(m, b->shaft_speed_rad_s * t, &ux, &uy);
     pedestal_position(t, t0, motion, linear, &xp, &yp);
     ambex_contact_forces(t, y[0] - xp, y[1] - yp, b, fbx, fby);
     dydt[0] = y[2];
     dydt[1] = y[3];
-    dydt[2] = (m->unbalance_force_n * cos(wt) + fmx - m->bearing_damping * y[2] - *fbx) / ms;           /* (18) */
-    dydt[3] = (m->unbalance_force_n * sin(wt) - ms * m->gravity + fmy - m->bearing_damping * y[3] - *fby) / ms;
+    dydt[2] = (ux + fmx - m->bearing_damping * y[2] - *fbx) / ms;                                      /* (18) */
+    dydt[3] = (uy - ms * m->gravity + fmy - m->bearing_damping * y[3] - *fby) / ms;                    /* (19) */
 }
 
 /* split.advance_shaft */
