@@ -210,7 +210,7 @@ def with_references(python_fmu_dir, native_fmu_dir, tmp_path_factory):
     """Copies of both builds' FMUs with their documentation/<model>_ref.csv, as `ambex build` writes them."""
     import shutil
 
-    from ambex.fmubuild.native_fmu import add_reference_result
+    from ambex.fmubuild.reference_result import add_reference_result
 
     out = tmp_path_factory.mktemp("with_refs")
     for build, folder in (("python", python_fmu_dir), ("native", native_fmu_dir)):

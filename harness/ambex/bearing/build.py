@@ -65,7 +65,8 @@ def build_native_fmu(source: FmuSource, out_dir: Path, *, reference: bool = Fals
                      extra_flags: tuple[str, ...] = ()) -> Path:
     """Build the native (C) twin of `source` into `out_dir`; with `reference`, add its <model>_ref.csv.
     `extra_flags` go to the compiler (the tests build with AddressSanitizer)."""
-    from ..fmubuild.native_fmu import add_reference_result, build_native_fmu as package
+    from ..fmubuild.native_fmu import build_native_fmu as package
+    from ..fmubuild.reference_result import add_reference_result
 
     fmu = package(source.model_identifier, [NATIVE_SRC / name for name in source.native],
                   python_model_description(source), out_dir, extra_flags=extra_flags)
@@ -102,7 +103,7 @@ def build_fmu(source: FmuSource, out_dir: Path, *, shim: bool = True, reference:
                 required=list(required.values()),
                 recommended={recommended[name]: why for name, why in FMU_RECOMMENDED.items()}, shim=shim)
     if reference:
-        from ..fmubuild.native_fmu import add_reference_result
+        from ..fmubuild.reference_result import add_reference_result
         add_reference_result(fmu, source.model_identifier)
     return fmu
 

@@ -20,7 +20,6 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from ..toolchain import compile_c
 from .shim import fmi2_headers
-from .zips import entry_like, rewrite_zip
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 # No -ffast-math and no contraction into fused multiply-adds: the C port must round as the Python
@@ -103,40 +102,3 @@ def build_native_fmu(model_identifier: str, sources: list[Path], model_descripti
             for path in sorted(src_dir.iterdir()):
                 z.write(path, f"sources/{path.name}")
     return fmu
-
-
-def add_reference_result(fmu: Path, model_identifier: str) -> Path:
-    """Simulate `fmu`'s DefaultExperiment with fmpy and store every output as documentation/<model>_ref.csv.
-
-    The Reference-FMUs convention: an importer checks its own run against the FMU's reference.
-    """
-    import fmpy
-    from fmpy.util import write_csv
-
-    md = fmpy.read_model_description(str(fmu))
-    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    de = md.defaultExperiment
-    result = fmpy.simulate_fmu(str(fmu), start_time=float(de.startTime or 0.0), stop_time=float(de.stopTime),
-                               output_interval=float(de.stepSize), output=outputs)
-    with tempfile.TemporaryDirectory(prefix="ambex_ref_") as tmp:
-        csv = Path(tmp) / f"{model_identifier}_ref.csv"
-        write_csv(str(csv), result)
-        _replace_entry(fmu, f"documentation/{csv.name}", csv.read_bytes())
-    return fmu
-
-
-def _replace_entry(fmu: Path, name: str, data: bytes) -> None:
-    """`fmu` with the entry `name` holding `data` (added after modelDescription.xml if it is new)."""
-    with zipfile.ZipFile(fmu) as z:
-        exists = name in z.namelist()
-
-    def transform(info, payload):
-        if info.filename == name:
-            yield entry_like(info, name), data
-            return
-        yield info, payload
-        if not exists and info.filename == "modelDescription.xml":
-            new = entry_like(info, name)
-            new.compress_type = zipfile.ZIP_DEFLATED
-            yield new, data
-    rewrite_zip(fmu, transform)
