@@ -67,10 +67,10 @@ def python_fmu_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def native_fmu_dir(tmp_path_factory) -> Path:
     """A folder with the native (C) ambex FMUs, built once per test session with ``build_native_fmu``."""
-    from ambex.bearing.build import FMUS, build_native_fmu
+    from ambex.bearing.build import NATIVE_FMUS, build_native_fmu
 
     out = tmp_path_factory.mktemp("ambex_native_fmus")
-    for source in FMUS:
+    for source in NATIVE_FMUS:
         path = build_native_fmu(source, out)
         assert path == out / f"{source.model_identifier}.fmu", path
     return out

@@ -331,7 +331,7 @@ def _system_path(system_path, quiet: bool, build: str | None = None) -> Path:
 
     if system_path is None:
         # The shipped system, rebuilt if build/fmus is missing or older than the sources.
-        builder.ensure_built(builder.DEFAULT_OUT, quiet=quiet)
+        builder.ensure_built(None, quiet=quiet)
         return builder.build_dir(build or builder.DEFAULT_BUILD) / "ambex.ssp"
     if build is not None:
         raise ValueError(f"--build applies to the shipped system only, not to --system {system_path}")
