@@ -53,7 +53,7 @@ FMUS = (
     FmuSource("Bearing", "ambex_bearing.py", (*NATIVE_COMMON, "plant.c", "bearing.c")),
     FmuSource("Pedestal", "ambex_pedestal.py", (*NATIVE_COMMON, "pedestal.c")),
     # Not in the shipped systems: the example of a replacement in the README (--replace BiasCurrent=...).
-    FmuSource("ExampleController", "ambex_example_controller.py"),
+    FmuSource("ExampleController", "ambex_example_controller.py", (*NATIVE_COMMON, "example_controller.c")),
 )
 
 
