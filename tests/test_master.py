@@ -217,7 +217,7 @@ def test_shipped_build_is_rebuilt_when_the_sources_change(tmp_path, monkeypatch)
     assert build.is_current(out) and (out / "ambex.ssp").is_file()
     # the native build (issue 8) next to the Python one, with its own systems
     assert (out / "native" / "ambex.ssp").is_file() and (out / "native" / "ambex-split.ssp").is_file()
-    assert len(list((out / "native").glob("*.fmu"))) == len(build.NATIVE_FMUS) == 5
+    assert len(list((out / "native").glob("*.fmu"))) == len(build.NATIVE_FMUS) == len(build.FMUS)
     stamp = (out / build.STAMP).stat().st_mtime_ns
     build.ensure_built(out, quiet=True)  # current: nothing rebuilt
     assert (out / build.STAMP).stat().st_mtime_ns == stamp
