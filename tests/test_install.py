@@ -66,10 +66,13 @@ def test_an_installed_ambex_builds_the_fmus_and_reproduces_the_paper(installed, 
     bin_dir, env = installed
     work = tmp_path / "work"
     work.mkdir()
-    _run([str(bin_dir / "ambex"), "build", "--quiet"], work, env)
+    # (no reference results: each is a run of an FMU, and this test is about the install)
+    _run([str(bin_dir / "ambex"), "build", "--quiet", "--no-reference"], work, env)
     built = sorted(p.name for p in (work / "build" / "fmus").iterdir() if not p.name.startswith("."))
     assert built == ["AmbActuator.fmu", "Bearing.fmu", "BearingPedestal.fmu", "BiasCurrent.fmu",
-                     "ExampleController.fmu", "Pedestal.fmu", "ambex-split.ssp", "ambex.ssp"]
+                     "ExampleController.fmu", "Pedestal.fmu", "ambex-split.ssp", "ambex.ssp", "native"]
+    # the native build (issue 8) from the C sources the wheel installed as data files
+    assert sorted(p.name for p in (work / "build" / "fmus" / "native").iterdir()) == built[:-1]
     _run([str(bin_dir / "ambex"), "paper", "--quiet"], work, env)
     summary = json.loads((work / "out" / "paper" / "summary.json").read_text())
     assert summary["scenario"]["system"] == str(work / "build" / "fmus" / "ambex.ssp")

@@ -21,7 +21,17 @@ FMU_SRC = Path(ambex_model.__file__).resolve().parents[1]
 # The distributions an FMU needs at run time; their version specifiers come from pyproject.toml.
 FMU_REQUIRED = ("numpy",)
 FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-25x slower"}
-NATIVE_SRC = FMU_SRC / "native"
+
+
+def native_sources() -> Path:
+    """fmu_src/native of a checkout, or where an install put those C files (pyproject's data-files)."""
+    import sysconfig
+
+    checkout = FMU_SRC / "native"
+    return checkout if checkout.is_dir() else Path(sysconfig.get_paths()["data"]) / "share" / "ambex" / "native"
+
+
+NATIVE_SRC = native_sources()
 NATIVE_SUBDIR = "native"  # the native build lives in <out>/native/, next to the Python one
 BUILDS = ("python", "native")
 DEFAULT_BUILD = "python"  # what `ambex run default`, `ambex paper` and load_system("default") use; see README
@@ -143,8 +153,12 @@ def bundled_sources() -> list[Path]:
     files = [FMU_SRC / s.script for s in FMUS] + [Path(ambex_cache.__file__).resolve()]
     for pkg in (Path(ambex_model.__file__).parent, Path(ambex_fmukit.__file__).parent):
         files += [p for p in pkg.rglob("*") if p.suffix in (".py", ".c") and "__pycache__" not in p.parts]
-    files += [p for p in NATIVE_SRC.iterdir() if p.suffix in (".c", ".h")]  # the native build
     return sorted(files)
+
+
+def native_bundled_sources() -> list[Path]:
+    """The C files and headers of the native build (in a checkout or where an install put them)."""
+    return sorted(p for p in NATIVE_SRC.iterdir() if p.suffix in (".c", ".h"))
 
 
 def source_digest() -> str:
@@ -157,6 +171,9 @@ def source_digest() -> str:
     h.update(repr(declared_requirements((*FMU_REQUIRED, *FMU_RECOMMENDED))).encode())
     for path in bundled_sources():
         h.update(str(path.relative_to(FMU_SRC)).encode())
+        h.update(path.read_bytes())
+    for path in native_bundled_sources():
+        h.update(f"native/{path.name}".encode())
         h.update(path.read_bytes())
     tools = Path(__file__).resolve().parents[1] / "fmubuild"  # the builder and the shim
     for path in sorted(tools.rglob("*")):
