@@ -290,7 +290,6 @@ static pthread_once_t thread_state_once = PTHREAD_ONCE_INIT;
 /* Marks a thread whose Python thread state belongs to someone else (a Python host's thread). */
 static char foreign_thread_state;
 
-/* At thread exit: delete the lasting thread state the shim made for this thread. */
 /* Thread states of host threads that exited, deleted by the next thread that takes the GIL here.
  * Not deleted at thread exit itself: that needs the GIL, and a host may hold it while it joins its
  * worker threads (a deadlock). A full list only leaks the states beyond it. */
@@ -312,16 +311,18 @@ static void bury_thread_state(void *tstate) {
  * threads that exited. Returns whether it did; the caller's state must then be replaced, because from
  * Python 3.12 on deleting another thread's state also clears the calling thread's PyGILState slot. */
 static int empty_graveyard(void) {
-    int any;
+    void *dead[GRAVEYARD_SIZE];
+    size_t n, i;
     pthread_mutex_lock(&graveyard_lock);
-    any = graveyard_count > 0;
-    while (graveyard_count > 0) {
-        void *tstate = graveyard[--graveyard_count];
-        py.ClearThreadState(tstate);
-        py.DeleteThreadState(tstate);
+    n = graveyard_count;
+    memcpy(dead, graveyard, n * sizeof dead[0]);
+    graveyard_count = 0;
+    pthread_mutex_unlock(&graveyard_lock); /* not held while Python runs finalizers in Clear */
+    for (i = 0; i < n; ++i) {
+        py.ClearThreadState(dead[i]);
+        py.DeleteThreadState(dead[i]);
     }
-    pthread_mutex_unlock(&graveyard_lock);
-    return any;
+    return n > 0;
 }
 
 static void make_thread_state_key(void) {
@@ -405,6 +406,9 @@ static const char *pythonhome_problem(const char *version, char *why, size_t siz
 /* Save and restore the signal dispositions Python's initialization changes. */
 static const int host_signals[] = {SIGINT, SIGPIPE, SIGXFSZ};
 
+/* Why Python's initialization failed, once it has: it is not tried again. */
+static char failed_start[sizeof load_error];
+
 static int start_python(void) {
     static _Alignas(16) unsigned char config[1 << 14]; /* PyConfig is < 1 KiB in every 3.x */
     /* The configuration Py_Initialize itself uses (it leaves the host's C stdio alone; the public
@@ -425,6 +429,10 @@ static int start_python(void) {
         append_error("fmi2_status_shim: Python cannot start: %s%s", why, NULL);
         return 0;
     }
+    if (failed_start[0] != '\0') { /* a second try after a failed one could crash the host */
+        append_error("%s%s", failed_start, NULL);
+        return 0;
+    }
     for (i = 0; i < sizeof host_signals / sizeof host_signals[0]; ++i)
         sigaction(host_signals[i], NULL, &saved[i]);
     init_config(config);
@@ -442,6 +450,7 @@ static int start_python(void) {
                      "(python3 -c \"import sys; print(sys.base_prefix)\"), or unset it, and PYTHONPATH to "
                      "the site-packages folder with numpy.",
                      NULL);
+        snprintf(failed_start, sizeof failed_start, "%s", load_error);
         return 0;
     }
     py.SaveThread(); /* the initializing thread keeps its (main) thread state, without the GIL */
