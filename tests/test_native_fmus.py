@@ -26,7 +26,7 @@ from fmpy.validation import validate_fmu
 
 from ambex.bearing.build import NATIVE_FMUS, build_native_fmu
 from ambex.bearing.reference import rms
-from ambex.bearing.systems import write_default_ssp, write_split_ssp
+from ambex.bearing.systems import default_system, split_system, write_default_ssp, write_split_ssp
 from ambex.engine.fmi import unpacked
 from ambex.engine.run import run_system
 from ambex.engine.ssp import read_system
@@ -377,8 +377,10 @@ def asan(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("asan")
     flags = ("-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer")
+    in_systems = {c.name for system in (default_system(out), split_system(out)) for c in system.components}
     for source in NATIVE_FMUS:
-        build_native_fmu(source, out, extra_flags=flags)
+        if source.model_identifier in in_systems:
+            build_native_fmu(source, out, extra_flags=flags)
     write_default_ssp(out)
     write_split_ssp(out)
     host = compile_c([SOURCE], out / "fmi2_host_asan", shared=False, include_dirs=[fmi2_headers()], flags=flags,
