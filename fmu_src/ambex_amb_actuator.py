@@ -8,6 +8,7 @@ from ambex_model.catalog import AMB_PARAMETERS
 from ambex_model.parameters import AMB_DEFAULTS as D0, amb_from_named
 
 INPUTS = ("i1", "i2", "dx", "dy")
+OUTPUTS = ("F_MX", "F_MY", "F_M1", "F_M2", "gap1", "gap2")
 
 
 class AmbActuator(Fmi2Slave):
@@ -49,6 +50,11 @@ class AmbActuator(Fmi2Slave):
             k, gap = (1, g1) if not g1 > 0.0 else (2, g2)
             self.fail(f"gap{k} = {gap!r} m is outside its allowed range: > 0 m (the rotor touches magnet {k}; "
                       f"dx = {self.dx!r} m, dy = {self.dy!r} m, nominal gap s = {a.nominal_gap_m!r} m)")
+        for name, value in zip(OUTPUTS, (fx, fy, f1, f2, g1, g2)):
+            if not abs(value) < 1e300:  # not finite, or about to overflow in the importer's arithmetic
+                self.fail(f"{name} = {value!r} is not a finite number for i1 = {self.i1!r} A, i2 = {self.i2!r} A, "
+                          f"dx = {self.dx!r} m, dy = {self.dy!r} m (gaps {g1!r}, {g2!r} m): the currents are too "
+                          "large or the gaps too small for eqs. (23)-(24)")
         self.F_MX, self.F_MY, self.F_M1, self.F_M2, self.gap1, self.gap2 = fx, fy, f1, f2, g1, g2
 
     def step(self, t, step_size):

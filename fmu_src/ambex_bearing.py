@@ -75,6 +75,7 @@ class Bearing(Fmi2Slave):
         plant = plant_from_named({name: getattr(self, name) for name in OWN})
         self._p, self._defects = dyn.pack_plant(plant)
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
+        self._h_stable = dyn.rk4_stable_step(self.m_s, 0.0, self.c_s)
 
     def initialize(self):
         self._pack()
@@ -84,6 +85,9 @@ class Bearing(Fmi2Slave):
     def _contact(self):
         """Outputs at the current time from the state and the displacement inputs (direct feedthrough)."""
         fbx, fby = sp.shaft_contact(self.time, self.ys, self.x_p, self.y_p, self._p, self._defects, self._balls)
+        if not (abs(fbx) + abs(fby)) < 1e300:
+            self.fail(f"F_bx, F_by = {fbx!r}, {fby!r} N are not finite for the pedestal at x_p = {self.x_p!r} m, "
+                      f"y_p = {self.y_p!r} m (shaft at {self.ys[0]!r}, {self.ys[1]!r} m): check the inputs")
         self.out[:] = (fbx, fby, self.x_p, self.y_p)
 
     def on_set(self, names):
@@ -96,10 +100,17 @@ class Bearing(Fmi2Slave):
 
     def step(self, t, step_size):
         n, h = dyn.substeps(step_size, self.h_max)
+        if h > self._h_stable:
+            self.fail(f"internal step h = {h!r} s is outside its allowed range: <= {self._h_stable:.6g} s, where RK4 "
+                      f"is stable for the shaft's damping (m_s = {self.m_s!r} kg, c_s = {self.c_s!r} N.s/m); "
+                      f"reduce h_max (now {self.h_max!r} s)")
         m = self._motion
         m[0], m[1], m[2], m[3] = self.x_p, self.y_p, self.v_x_p, self.v_y_p
         status = sp.advance_shaft(self.ys, t, n, h, self._p, self._defects, self._balls, m,
                                   1.0 if self.pedestal_linear else 0.0, self.F_MX, self.F_MY, self.out)
+        if status == 0 and not abs(self.out[0]) + abs(self.out[1]) < 1e300:  # finite state, overflowing force
+            self.fail(f"F_bx, F_by = {self.out[0]!r}, {self.out[1]!r} N are not finite at t = {t + step_size!r} s "
+                      f"for the pedestal at x_p = {self.x_p!r} m, y_p = {self.y_p!r} m: check the inputs")
         if status != 0:  # the kernel leaves the state as it was
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"reduce h_max (now {self.h_max!r} s) or the communication step, or check the inputs "

@@ -64,6 +64,8 @@ class BearingPedestal(Fmi2Slave):
         plant = self._plant()
         self._p, self._defects = dyn.pack_plant(plant)
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
+        # The linear parts' stability limits (the Hertz contacts' stiffness changes with the motion).
+        self._h_stable = min(dyn.rk4_stable_step(self.m_p, self.K_p, self.c_p), dyn.rk4_stable_step(self.m_s, 0.0, self.c_s))
 
     def on_state_restored(self):
         if self.initialized:
@@ -75,6 +77,10 @@ class BearingPedestal(Fmi2Slave):
 
     def step(self, t, step_size):
         n, h = dyn.substeps(step_size, self.h_max)
+        if h > self._h_stable:
+            self.fail(f"internal step h = {h!r} s is outside its allowed range: <= {self._h_stable:.6g} s, where RK4 "
+                      f"is stable for the pedestal (m_p, K_p, c_p) and the shaft's damping (m_s, c_s); reduce h_max "
+                      f"(now {self.h_max!r} s)")
         if self._advance(t, n, h) != 0:  # the kernel leaves y as it was
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"reduce h_max (now {self.h_max!r} s) or check the parameters")

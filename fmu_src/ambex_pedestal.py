@@ -49,6 +49,7 @@ class Pedestal(Fmi2Slave):
 
     def _pack(self):
         self._q = sp.pack_pedestal(self.m_p, self.K_p, self.c_p, self.g)
+        self._h_stable = dyn.rk4_stable_step(self.m_p, self.K_p, self.c_p)
 
     def initialize(self):
         if not math.isfinite(self.g):
@@ -70,6 +71,10 @@ class Pedestal(Fmi2Slave):
 
     def step(self, t, step_size):
         n, h = dyn.substeps(step_size, self.h_max)
+        if h > self._h_stable:  # RK4 would amplify the pedestal's motion: numbers, not physics
+            self.fail(f"internal step h = {h!r} s is outside its allowed range: <= {self._h_stable:.6g} s, where RK4 "
+                      f"is stable for m_p = {self.m_p!r} kg, K_p = {self.K_p!r} N/m, c_p = {self.c_p!r} N.s/m; "
+                      f"reduce h_max (now {self.h_max!r} s)")
         if sp.advance_pedestal(self.yp, n, h, self._q, self.F_bx, self.F_by) != 0:
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"check the inputs (F_bx = {self.F_bx!r} N, F_by = {self.F_by!r} N)")

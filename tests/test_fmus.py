@@ -543,10 +543,10 @@ def test_many_refused_calls_on_one_instance(fmu_paths, open_fmu):
 
 
 def test_huge_step_is_an_error_not_a_crash_or_a_hang(fmu_paths, open_fmu):
-    """A step that would need more than 1e7 internal RK4 steps is refused with the range (review finding)."""
+    """A step that would need more than 1e6 internal RK4 steps is refused with the range (review finding)."""
     p = open_fmu(fmu_paths[PLANT], instance_name="plant")
     expect_error(lambda: p.fmu.doStep(0.0, 1e30), p,
-                 r"communication step size = 1e\+30 is outside its allowed range: <= 1e\+07 internal steps")
+                 r"communication step size = 1e\+30 is outside its allowed range: <= 1e\+06 internal steps")
     assert p.log.texts(status=FMI2_FATAL) == []  # an error, not an internal error
     p.step(1e-4)  # the FMU is still at t = 0 and works
     assert all_finite(p.get_reals(["y_p", "a_y_p"]))

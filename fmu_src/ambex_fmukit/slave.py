@@ -8,7 +8,11 @@ What it adds to pythonfmu 0.7.0:
 - the convention that makes an error an fmi2Error rather than pythonfmu's fmi2Fatal: the message is
   logged with status Error before raising (see fmi2_status_shim.c, which maps it);
 - full FMU state save/restore and serialization of every registered variable and of the internal
-  attributes a model lists in `internal_state`, bit for bit.
+  attributes a model lists in `internal_state`, bit for bit; a state to restore is checked completely
+  (format, model, keys, types, shapes, ranges, with the checks of a set) before any of it is applied;
+- the FMI 2.0 co-simulation state machine: a call out of order (exitInitializationMode without
+  enterInitializationMode, doStep after fmi2Terminate, ...) is refused with fmi2Error;
+- no non-finite Real with fmi2OK: fmi2GetReal of a value that is not finite is fmi2Error naming it.
 """
 from __future__ import annotations
 
@@ -29,6 +33,10 @@ from .units import UNITS
 from .variables import VarSpec
 
 STATE_FORMAT = "ambex-fmu-state/1"
+INT32 = (-2**31, 2**31 - 1)  # an FMI 2.0 Integer is a C int
+
+# The FMI 2.0 co-simulation modes and the calls each allows (besides get/set and FMU states).
+INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED = "instantiated", "initialization mode", "stepping", "terminated"
 
 
 class ModelError(ValueError):
@@ -58,6 +66,7 @@ class AmbexSlave(_PythonFmuSlave):
         self._input_hook = self._find_input_hook()
         self.time = 0.0
         self.initialized = False
+        self.mode = INSTANTIATED
 
     # ------------------------------------------------------------------ declarations
     def declare(self, name: str, type: str, causality: str, description: str, *, unit: str | None = None,
@@ -102,11 +111,12 @@ class AmbexSlave(_PythonFmuSlave):
 
     def parameters_from(self, infos, defaults: dict, names=None) -> None:
         """Declare the parameters described by `infos` (objects with name, description, unit, display_unit,
-        type, positive, min), those in `names` only if given, with start values from `defaults`."""
+        type, positive, min and optionally max), those in `names` only if given, with start values from `defaults`."""
         for info in infos:
             if names is None or info.name in names:
                 self.parameter(info.name, defaults[info.name], info.description, info.unit, type=info.type,
-                               display_unit=info.display_unit, positive=info.positive, min=info.min)
+                               display_unit=info.display_unit, positive=info.positive, min=info.min,
+                               max=getattr(info, "max", None))
 
     def calculated(self, name, description, unit, getter, **kw):
         return self.declare(name, "Real", "calculatedParameter", description, unit=unit, getter=getter,
@@ -162,17 +172,44 @@ class AmbexSlave(_PythonFmuSlave):
         return fallback
 
     # ------------------------------------------------------------------ FMI entry points
+    def _require_mode(self, function: str, *allowed: str) -> None:
+        if self.mode not in allowed:
+            self.fail(f"{function} is not allowed in {self.mode} (only in {' or '.join(allowed)}; "
+                      "the FMI 2.0 order is setupExperiment, enterInitializationMode, exitInitializationMode, "
+                      "doStep..., terminate)")
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.time = float(start_time)
+        def setup():
+            self._require_mode("fmi2SetupExperiment", INSTANTIATED)
+            if not math.isfinite(start_time):
+                self.fail(f"start time = {start_time!r} s is outside its allowed range: a finite number")
+            if stop_time is not None and not (math.isfinite(stop_time) and stop_time >= start_time):
+                self.fail(f"stop time = {stop_time!r} s is outside its allowed range: finite and >= the start "
+                          f"time {start_time!r} s")
+            self.time = float(start_time)
+        self._guarded("fmi2SetupExperiment", setup)
 
     def enter_initialization_mode(self):
-        self._preview()
+        def enter():
+            self._require_mode("fmi2EnterInitializationMode", INSTANTIATED)
+            self.mode = INITIALIZATION
+            self._preview()
+        self._guarded("fmi2EnterInitializationMode", enter)
 
     def exit_initialization_mode(self):
         def finish():
+            self._require_mode("fmi2ExitInitializationMode", INITIALIZATION)
             self.initialize()
             self.initialized = True
+            self.mode = STEPPING
         self._guarded("exitInitializationMode", finish)
+
+    def terminate(self):
+        # Also from initialization mode: an importer ends an instance whose initialization failed that way.
+        def end():
+            self._require_mode("fmi2Terminate", INITIALIZATION, STEPPING)
+            self.mode = TERMINATED
+        self._guarded("fmi2Terminate", end)
 
     def initialize(self) -> None:
         """Check the parameters together and compute what follows from them (override)."""
@@ -183,10 +220,14 @@ class AmbexSlave(_PythonFmuSlave):
         return self._guarded("doStep", self._do_step, current_time, step_size, fallback=False)
 
     def _do_step(self, current_time: float, step_size: float) -> bool:
-        if not self.initialized:
-            self.fail("doStep before initialization ended successfully (see the earlier error)")
+        if self.mode != STEPPING:
+            if self.mode == INITIALIZATION:
+                self.fail("doStep before initialization ended successfully (see the earlier error)")
+            self._require_mode("fmi2DoStep", STEPPING)
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.fail(f"communication step size = {step_size!r} s is outside its allowed range: > 0 s")
+        if not math.isfinite(current_time):
+            self.fail(f"communication point = {current_time!r} s is outside its allowed range: a finite number")
         if abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
             self.fail(f"doStep at t = {current_time!r} s, but the FMU is at t = {self.time!r} s "
                       "(restore a saved FMU state to go back in time)")
@@ -198,17 +239,38 @@ class AmbexSlave(_PythonFmuSlave):
         raise NotImplementedError
 
     def get_real(self, vrs):
+        getters = self._real_getters
         try:
-            return [float(self._real_getters[vr]()) for vr in vrs]
-        except KeyError as exc:
-            self.log(f"{self.instance_name}: fmi2GetReal: no Real variable has valueReference {exc.args[0]}",
-                     Fmi2Status.error)
-        except Exception as exc:
-            self.log(f"{self.instance_name}: internal error in fmi2GetReal: {exc!r}\n{traceback.format_exc()}",
-                     Fmi2Status.fatal)
-        return [math.nan] * len(vrs)
+            values = [float(getters[vr]()) for vr in vrs]
+        except Exception:
+            values = None
+        else:
+            total = sum(values)
+            if total - total == 0.0:  # all finite: the hot path
+                return values
+        return self._guarded("fmi2GetReal", self._get_real_checked, vrs, fallback=[math.nan] * len(vrs))
+
+    def _get_real_checked(self, vrs):
+        """fmi2GetReal one value at a time, naming the variable that has no finite value."""
+        out = []
+        for vr in vrs:
+            spec = self._spec_by_vr.get(vr)
+            if spec is None or spec.type != "Real":
+                self.fail(f"fmi2GetReal: no Real variable has valueReference {vr}")
+            try:
+                value = float(self._real_getters[vr]())
+            except (ArithmeticError, ValueError) as exc:  # e.g. OverflowError from parameters like d_b = 1e300
+                self.fail(f"fmi2GetReal: {spec.name} cannot be computed from the values set: "
+                          f"{type(exc).__name__}: {exc}")
+            if not math.isfinite(value):
+                self.fail(f"fmi2GetReal: {spec.name} = {value!r} {spec.unit or ''} is not a finite number; "
+                          "the parameters or inputs it follows from admit no value".replace("  ", " "))
+            out.append(value)
+        return out
 
     def _set(self, vrs, values, kind: str):
+        if self.mode == TERMINATED:
+            self.fail(f"fmi2Set{kind} is not allowed after fmi2Terminate")
         plain = self._plain_inputs if kind == "Real" else {}
         names = []
         for vr, value in zip(vrs, values):
@@ -245,20 +307,9 @@ class AmbexSlave(_PythonFmuSlave):
             self.fail(f"{spec.name} is a fixed parameter and can only be set before initialization ends")
 
     def _check_value(self, spec: VarSpec, value) -> None:
-        unit = f" {spec.unit}" if spec.unit else ""
-        if spec.type == "Boolean":
-            return
-        if spec.type == "Real" and not math.isfinite(value):
-            self.fail(f"{spec.name} = {value!r}{unit} is outside its allowed range: a finite number")
-        if spec.min is not None and value < spec.min:
-            self.fail(f"{spec.name} = {value!r}{unit} is outside its allowed range: >= {spec.min!r}{unit}")
-        if spec.max is not None and value > spec.max:
-            self.fail(f"{spec.name} = {value!r}{unit} is outside its allowed range: <= {spec.max!r}{unit}")
-        if spec.check is not None:
-            try:
-                spec.check(value)
-            except ValueError as exc:
-                self.fail(str(exc))
+        problem = value_problem(spec, value)
+        if problem:
+            self.fail(problem)
 
     def on_set(self, names: list[str]) -> None:
         """Called after values were set (override to recompute direct-feedthrough outputs once initialized;
@@ -267,7 +318,7 @@ class AmbexSlave(_PythonFmuSlave):
     def set_real(self, vrs, values):
         # Hot path of every communication step: unchecked Real inputs after initialization, all finite
         # (a NaN or an infinity makes the sum NaN or infinite; such calls take the checked path below).
-        if self.initialized:
+        if self.mode is STEPPING:
             plain = self._plain_inputs
             try:
                 names = [plain[vr] for vr in vrs]
@@ -349,15 +400,60 @@ class AmbexSlave(_PythonFmuSlave):
 
     def _set_fmu_state(self, state):
         def restore():
-            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
-                reason = state.get("reason", "") if isinstance(state, dict) else ""
-                self.fail(f"fmi2SetFMUstate: not an ambex FMU state {reason}".strip())
-            if state.get("model") != self.modelName:
-                self.fail(f"fmi2SetFMUstate: the state belongs to {state.get('model')!r}, not {self.modelName!r}")
-            for name, value in state["values"].items():
+            values = self._checked_state(state)
+            previous = {name: getattr(self, name) for name in values}
+            for name, value in values.items():
                 setattr(self, name, copy.deepcopy(value))
-            self.on_state_restored()
+            try:
+                self.on_state_restored()  # the model's checks of the values together
+            except Exception as exc:
+                for name, value in previous.items():
+                    setattr(self, name, value)
+                self.on_state_restored()
+                if isinstance(exc, ModelError):
+                    raise
+                self.fail(f"fmi2SetFMUstate: refused, nothing restored: {exc}")
         self._guarded("fmi2SetFMUstate", restore)
+
+    def _checked_state(self, state) -> dict:
+        """The values of `state` once every one has passed the checks of a set; fail() names the first that
+        does not (the FMU is not touched: a state is applied whole or not at all)."""
+        def refuse(why: str):
+            self.fail(f"fmi2SetFMUstate: refused, nothing restored: {why}")
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            reason = state.get("reason", "") if isinstance(state, dict) else ""
+            refuse(f"not an ambex FMU state {reason}".strip())
+        if set(state) != {"format", "model", "values"}:
+            refuse(f"unexpected keys {sorted(map(str, set(state) - {'format', 'model', 'values'}))}")
+        if state["model"] != self.modelName:
+            refuse(f"the state belongs to {state['model']!r}, not {self.modelName!r}")
+        values = state["values"]
+        if not isinstance(values, dict):
+            refuse("no values")
+        names = self._state_names()
+        missing = [n for n in names if n not in values]
+        unknown = [str(n) for n in values if n not in names]
+        if missing or unknown:
+            refuse(f"it does not hold this FMU's variables (missing: {', '.join(missing) or 'none'}; "
+                   f"unknown: {', '.join(unknown[:5]) or 'none'})")
+        for name in names:
+            value = values[name]
+            spec = self.specs.get(name)
+            if spec is not None:
+                problem = _type_problem(spec.name, spec.type, value)
+                if problem is None and spec.causality in ("parameter", "input"):
+                    problem = value_problem(spec, value)
+                elif problem is None and spec.type == "Real" and not math.isfinite(value):
+                    problem = f"{name} = {value!r} is not a finite number"
+            elif name == "time":
+                problem = _type_problem(name, "Real", value)
+                if problem is None and not math.isfinite(value):
+                    problem = f"time = {value!r} s is not a finite number"
+            else:
+                problem = _like_problem(name, getattr(self, name), value)
+            if problem:
+                refuse(problem)
+        return {name: values[name] for name in names}
 
     def on_state_restored(self) -> None:
         """Rebuild caches derived from restored attributes (override)."""
@@ -465,6 +561,54 @@ class AmbexSlave(_PythonFmuSlave):
 
 def _reraise(exc: Exception):
     raise exc
+
+
+def value_problem(spec: VarSpec, value) -> str | None:
+    """Why `value` cannot be given to `spec` (a parameter or input), or None: the checks of every set."""
+    unit = f" {spec.unit}" if spec.unit else ""
+    if spec.type == "Boolean":
+        return None
+    if spec.type == "Real" and not math.isfinite(value):
+        return f"{spec.name} = {value!r}{unit} is outside its allowed range: a finite number"
+    if spec.type == "Integer" and not INT32[0] <= value <= INT32[1]:
+        return f"{spec.name} = {value!r} is outside its allowed range: a 32-bit integer"
+    if spec.min is not None and value < spec.min:
+        return f"{spec.name} = {value!r}{unit} is outside its allowed range: >= {spec.min!r}{unit}"
+    if spec.max is not None and value > spec.max:
+        return f"{spec.name} = {value!r}{unit} is outside its allowed range: <= {spec.max!r}{unit}"
+    if spec.check is not None:
+        try:
+            spec.check(value)
+        except ValueError as exc:
+            return str(exc)
+    return None
+
+
+def _type_problem(name: str, fmi_type: str, value) -> str | None:
+    # An int stands for a Real only where it converts exactly (a JSON state writes 2.0 as 2.0, so this is rare).
+    ok = {"Real": lambda v: isinstance(v, float) or (isinstance(v, int) and not isinstance(v, bool)
+                                                     and abs(v) <= 2**53),
+          "Integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+          "Boolean": lambda v: isinstance(v, bool)}[fmi_type](value)
+    return None if ok else f"{name} = {value!r:.60} is not a {fmi_type}"
+
+
+def _like_problem(name: str, current, value) -> str | None:
+    """Why `value` cannot replace the internal attribute `current` (same kind, dtype and shape, finite)."""
+    if isinstance(current, np.ndarray):
+        if not isinstance(value, np.ndarray) or value.dtype != current.dtype or value.shape != current.shape:
+            got = (f"dtype {value.dtype}, shape {value.shape}" if isinstance(value, np.ndarray)
+                   else type(value).__name__)
+            return f"{name} must be an array of dtype {current.dtype} and shape {current.shape}, not {got}"
+        if value.dtype.kind == "f" and not np.isfinite(value).all():
+            return f"{name} holds values that are not finite"
+        return None
+    if type(value) is not type(current) and not (isinstance(current, float) and _type_problem(name, "Real", value)
+                                                 is None):
+        return f"{name} = {value!r:.60} is not a {type(current).__name__}"
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"{name} = {value!r} is not a finite number"
+    return None
 
 
 def greater_than(name: str, bound: float, unit: str):

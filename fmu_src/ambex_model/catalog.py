@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from .defects import dent_arc, dent_depth
 from .kinematics import fault_frequencies
-from .parameters import BearingGeometry
+from .parameters import MAX_BALLS, BearingGeometry
 
 
 @dataclass(frozen=True)
@@ -22,10 +22,13 @@ class ParameterInfo:
     type: str = "Real"
     positive: bool = False  # > 0, a bound an inclusive minimum cannot say
     min: float | None = None
+    max: float | None = None
 
 
 PLANT_PARAMETERS = (
-    ParameterInfo("n_balls", "Number of balls N (Table 2)", type="Integer", min=3),
+    ParameterInfo("n_balls", "Number of balls N (Table 2); at most MAX_BALLS: catalogue ball bearings have fewer, "
+                             "and N sets the memory and time of every internal step", type="Integer", min=3,
+                  max=MAX_BALLS),
     ParameterInfo("R", "Outer race radius R (Table 2)", "m", "mm", positive=True),
     ParameterInfo("r", "Inner race radius r (Table 2)", "m", "mm", positive=True),
     ParameterInfo("d_b", "Ball diameter d_b (Table 2)", "m", "mm", positive=True),
@@ -56,7 +59,8 @@ AMB_PARAMETERS = (
 )
 
 INTERNAL_STEP = ParameterInfo("h_max", "Largest internal RK4 step; a communication step is split into equal steps "
-                                       "no longer than this", "s", "ms", positive=True)
+                                       "no longer than this, at most 1e6 of them (one doStep, which an importer "
+                                       "cannot interrupt, then stays near 1 s)", "s", "ms", positive=True)
 
 # Quantities that follow from the bearing's parameters: (name, description, unit, display unit).
 BEARING_CHARACTERISTICS = (

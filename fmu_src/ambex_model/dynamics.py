@@ -6,6 +6,7 @@ advances a whole communication step without crossing back into Python.
 """
 from __future__ import annotations
 
+import cmath
 import functools
 import math
 
@@ -218,7 +219,10 @@ def static_pedestal_deflection(params: PlantParameters, external_fy_n: float = 0
     return (external_fy_n - (params.shaft_mass_kg + params.pedestal_mass_kg) * params.gravity) / params.pedestal_stiffness
 
 
-MAX_SUBSTEPS = 10_000_000  # per communication step: 0.5 min of RK4 here; more is a mistake, not a request
+# Internal RK4 steps per communication step. An FMI 2.0 importer cannot interrupt a doStep, so one call is
+# kept to about 1 s with the paper's 10 balls (1.1 us per internal step, measured; 11 us at MAX_BALLS).
+# With the default h_max = 5e-6 s that is a communication step of 5 s, 1e5 times the default H.
+MAX_SUBSTEPS = 1_000_000
 
 
 @functools.lru_cache(maxsize=64)  # called every communication step with the same few arguments
@@ -231,3 +235,32 @@ def substeps(step_size_s: float, max_internal_step_s: float) -> tuple[int, float
                              f"<= {MAX_SUBSTEPS * max_internal_step_s:.6g} s")
     n = max(1, math.ceil(ratio))
     return n, step_size_s / n
+
+
+def rk4_amplification(z: complex) -> complex:
+    """RK4's growth factor per step for dy/dt = lambda y, z = lambda h: the Taylor polynomial of exp(z) to z**4."""
+    return 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
+
+
+def rk4_stable_step(mass_kg: float, stiffness_n_per_m: float, damping_n_s_per_m: float) -> float:
+    """Largest internal step [s] for which RK4 does not amplify the modes of m x'' + c x' + k x = 0.
+
+    The modes are lambda = (-c +- sqrt(c**2 - 4 m k)) / (2 m); a step h is stable while
+    |R(lambda h)| <= 1 for both (R: `rk4_amplification`). An overdamped mode (c**2 >> 4 m k) has
+    lambda ~ -c/m, so the bound tends to 2.785 m/c; an undamped one to 2 sqrt(2) sqrt(m/k). Infinite
+    if neither mode moves (k = c = 0).
+    """
+    root = cmath.sqrt(damping_n_s_per_m ** 2 - 4.0 * mass_kg * stiffness_n_per_m)
+    modes = [l for l in ((-damping_n_s_per_m + root) / (2.0 * mass_kg), (-damping_n_s_per_m - root) / (2.0 * mass_kg))
+             if abs(l) > 0.0]
+    if not modes:
+        return math.inf
+
+    def stable(h: float) -> bool:
+        return all(abs(rk4_amplification(l * h)) <= 1.0 + 1e-12 for l in modes)
+    hi = 4.0 / max(abs(l) for l in modes)  # beyond |z| = 3 RK4 is unstable in every direction
+    lo = 0.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
