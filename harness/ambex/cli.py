@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -17,6 +18,31 @@ examples:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the `ambex` command; exit status 0, 1 (a run stopped by an FMU error), 2 (bad arguments or files),
+    130 (Ctrl-C, SIGINT) or 143 (SIGTERM): 128 + the signal's number, as a shell reports a signal."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"ambex: interrupted ({signal.Signals(signum).name}); results written so far are kept "
+              "(marked incomplete)", file=sys.stderr)
+        return 128 + signum
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate(signum, frame):
+    # SIGTERM stops the command as Ctrl-C does (a run in progress finishes its files cleanly).
+    from .engine.run import Interrupted
+    raise Interrupted(signum)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = argparse.ArgumentParser(
         prog="ambex", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
         description="Co-simulation of a ball bearing with an inner-race fault made visible by an active magnetic "
@@ -55,11 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "handler", None):
         parser.print_help()
         return 2
-    try:
-        return int(args.handler(args) or 0)
-    except KeyboardInterrupt:
-        print("ambex: interrupted; results written so far are kept (marked incomplete)", file=sys.stderr)
-        return 130
+    return int(args.handler(args) or 0)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -78,7 +100,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--decimation", type=int, default=1, metavar="N", help="record every N-th step (default 1)")
     p.add_argument("--out", type=Path, default=Path("ambex-run"), metavar="DIR",
                    help="folder for results.csv and results.json (default: ./ambex-run)")
-    p.add_argument("--name", default="results", help="file name stem of the results (default: results)")
+    p.add_argument("--name", default="results", help="file name stem of the results, inside --out (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
@@ -86,9 +108,12 @@ def run_command(args) -> int:
     from . import load_system
     from .engine.fmi import ComponentError
     from .engine.execution import IncompatibleComponent
+    from .engine.observers import FolderInUse
     from .engine.run import SimulationError
 
     try:
+        from .engine.run import check_run_name
+        check_run_name(args.name)
         sim = load_system(args.system)
         for item in args.replace:
             comp, sep, path = item.partition("=")
@@ -109,14 +134,22 @@ def run_command(args) -> int:
     try:
         res = sim.run(stop_time=args.stop_time, step_size=args.step, start_time=args.start_time,
                       algorithm=args.algorithm, record=args.record, decimation=args.decimation, out_dir=args.out,
-                      run_name=args.name, progress=not args.quiet)
+                      run_name=args.name, progress=not args.quiet, keep_rows=False)
     except SimulationError as exc:
         print(f"ambex run: stopped: {exc}", file=sys.stderr)
-        print(f"ambex run: the {len(exc.results.data)} rows computed so far are in {args.out / (args.name + '.csv')}, "
-              f"and {args.name}.json says completed: false", file=sys.stderr)
+        m = exc.results.metadata
+        if m.get("earlier_results_kept"):
+            print(f"ambex run: no row was computed; the earlier results in {m['earlier_results_kept']} are kept",
+                  file=sys.stderr)
+        else:
+            print(f"ambex run: the {m.get('rows', 0)} rows computed so far are in "
+                  f"{args.out / (args.name + '.csv')}, and {args.name}.json says completed: false", file=sys.stderr)
         return 1
     except (ValueError, KeyError, ComponentError) as exc:
         print(f"ambex run: {_text(exc)}", file=sys.stderr)
+        return 2
+    except FolderInUse as exc:
+        print(f"ambex run: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. --out not writable
         print(f"ambex run: cannot write the results: {exc}", file=sys.stderr)
@@ -124,7 +157,7 @@ def run_command(args) -> int:
     if not args.quiet:
         m = res.metadata
         print(f"{m['system']}: {m['algorithm']}, H = {m['step_size']:g} s, {m['start_time']:g} to {m['stop_time']:g} s, "
-              f"{len(res.data)} rows, wall {m['wall_time_s']:.2f} s (real-time factor {m['real_time_factor']:.2f})")
+              f"{m['rows']} rows, wall {m['wall_time_s']:.2f} s (real-time factor {m['real_time_factor']:.2f})")
         print(f"results: {args.out / (args.name + '.csv')} (+ .json)")
     return 0
 

@@ -54,9 +54,25 @@ class Variable:
 
 
 _LIVE: "weakref.WeakSet[FmuComponent]" = weakref.WeakSet()
-# ctypes logger callbacks handed to FMUs are kept for the life of the process: pythonfmu's library is never
-# unloaded and may still hold a callback after its instance was freed.
+INT32 = (-2**31, 2**31 - 1)  # an FMI 2.0 Integer is a C int; ctypes would wrap larger values silently
+
+# The callback structs handed to FMUs are kept for the life of the process (pythonfmu's library is never
+# unloaded and may still hold one after its instance was freed). They share one logger, which finds the
+# component by its componentEnvironment through a weak reference: a kept struct keeps no component alive.
 _KEPT_CALLBACKS: list = []
+_BY_ENVIRONMENT: "weakref.WeakValueDictionary[int, FmuComponent]" = weakref.WeakValueDictionary()
+_NEXT_ENVIRONMENT = iter(range(1, 2**62))
+
+
+def _route_log(env, instance_name, status, category, message):
+    comp = _BY_ENVIRONMENT.get(env or 0)
+    if comp is not None:
+        comp._log(env, instance_name, status, category, message)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_route_log)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(fmpy.free)
 _UNPACKED: dict[str, Path] = {}
 _UNPACK_ROOT: tempfile.TemporaryDirectory | None = None
 _UNPACK_LOCK = threading.Lock()
@@ -193,14 +209,16 @@ class FmuComponent:
         except Exception as exc:  # not a zip, unreadable, ...
             raise ComponentError(self.name, "unpack", None, None, [f"cannot unpack {self.fmu_path}: {exc}"]) from None
         cb = fmi2CallbackFunctions()
-        self._logger_ref = fmi2CallbackLoggerTYPE(self._log)
-        cb.logger = self._logger_ref
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        cb.logger = _LOGGER
+        cb.allocateMemory = _ALLOCATE
+        cb.freeMemory = _FREE
         # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
         # messages to the last one created.
+        env = next(_NEXT_ENVIRONMENT)
+        cb.componentEnvironment = ctypes.c_void_p(env)
+        _BY_ENVIRONMENT[env] = self
         self._callbacks = cb
-        _KEPT_CALLBACKS.append((cb, self._logger_ref))
+        _KEPT_CALLBACKS.append(cb)
         inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         try:
@@ -242,12 +260,14 @@ class FmuComponent:
                 if var.type == "Real":
                     self._instance.setReal([var.value_reference], [float(value)])
                 elif var.type in ("Integer", "Enumeration"):
+                    if isinstance(value, float) and not value.is_integer() or not INT32[0] <= int(value) <= INT32[1]:
+                        raise ValueError(f"{name} = {value!r} is not a 32-bit integer (an FMI 2.0 Integer)")
                     self._instance.setInteger([var.value_reference], [int(value)])
                 elif var.type == "Boolean":
                     self._instance.setBoolean([var.value_reference], [_as_bool(value)])
                 elif var.type == "String":
                     self._instance.setString([var.value_reference], [str(value)])
-            except (ValueError, TypeError) as exc:
+            except (ValueError, TypeError, OverflowError) as exc:
                 raise ComponentError(self.name, f"fmi2Set{var.type}", None, None, [str(exc)], name) from None
             except Exception as exc:
                 raise ComponentError(self.name, f"fmi2Set{var.type}", None, getattr(exc, "status", None),

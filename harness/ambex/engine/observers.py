@@ -1,8 +1,19 @@
-"""What gets recorded: values in memory as numpy arrays, and CSV + JSON files written as the run goes."""
+"""What gets recorded: values in memory as numpy arrays, and CSV + JSON files written as the run goes.
+
+Files of a run survive its end however it comes: the rows go to the CSV in whole lines and the JSON says
+how many there are and up to which time, also after a SIGKILL (see csvsink.py); a folder is written by
+one run at a time (FolderLock); JSON is strict (a number that is not finite is written as null).
+"""
 from __future__ import annotations
 
+import errno
+import io
 import json
 import math
+import os
+import struct
+import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,9 +25,13 @@ CHUNK_ROWS = 2048
 
 
 class Recorder:
-    """Samples the recorded outputs of an Execution into chunks of rows (time first)."""
+    """Samples the recorded outputs of an Execution into chunks of rows (time first).
 
-    def __init__(self, ex: Execution):
+    With `keep` false the chunks go to the listeners only (the CSV) and are not kept: memory stays at one
+    chunk whatever the length of the run, and `array()` has no rows.
+    """
+
+    def __init__(self, ex: Execution, keep: bool = True):
         self.columns = ["time"]
         self.units = {"time": "s"}
         self._copies = []  # (first column, numpy view of a buffer's recorded part) or (first column, buffer, k)
@@ -37,9 +52,12 @@ class Recorder:
                 self._copies.append((col, buf, k))
             col += k
         self.width = col
+        self.keep = keep
         self.chunks: list[np.ndarray] = []
         self._chunk = np.empty((CHUNK_ROWS, self.width))
         self._row = 0
+        self._flushed_rows = 0
+        self._flushed_last_time = math.nan
         self.listeners: list = []
 
     def sample(self, t: float) -> None:
@@ -56,13 +74,13 @@ class Recorder:
 
     @property
     def rows_recorded(self) -> int:
-        return sum(c.shape[0] for c in self.chunks) + self._row
+        return self._flushed_rows + self._row
 
     @property
     def last_time(self) -> float:
         if self._row:
             return float(self._chunk[self._row - 1, 0])
-        return float(self.chunks[-1][-1, 0])
+        return self._flushed_last_time
 
     @property
     def real_only(self) -> bool:
@@ -85,8 +103,11 @@ class Recorder:
 
     def flush(self) -> None:
         if self._row:
-            done = self._chunk[:self._row].copy()
-            self.chunks.append(done)
+            done = self._chunk[:self._row].copy() if self.keep else self._chunk[:self._row]
+            if self.keep:
+                self.chunks.append(done)
+            self._flushed_rows += self._row
+            self._flushed_last_time = float(done[-1, 0])
             self._row = 0
             for listener in self.listeners:
                 listener.write_rows(done)
@@ -95,47 +116,134 @@ class Recorder:
         return np.concatenate(self.chunks) if self.chunks else np.empty((0, self.width))
 
 
-class CsvWriter:
-    """Appends rows to `<name>.csv` and keeps `<name>.json` (units, FMUs, parameters, completed) beside it."""
+class FolderLock:
+    """An exclusive lock on a results folder (flock of `<folder>/.ambex.lock`), so that two runs never write
+    into the same folder. Released when every process holding it ends, SIGKILL included."""
 
-    def __init__(self, path: Path, columns: list[str], metadata: dict):
+    NAME = ".ambex.lock"
+
+    def __init__(self, folder: Path):
+        import fcntl
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.fd = os.open(self.folder / self.NAME, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(self.fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
+                raise FolderInUse(f"{self.folder} is in use by another run (its lock {self.NAME} is held); "
+                                  "choose another --out or wait for that run to end") from None
+            raise
+        os.ftruncate(self.fd, 0)
+        os.write(self.fd, f"{os.getpid()}\n".encode())
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)  # the lock goes with the last descriptor (the CSV writer process may hold one)
+            self.fd = None
+
+
+class FolderInUse(OSError):
+    """The results folder is locked by another run."""
+
+
+class CsvWriter:
+    """Appends rows to `<name>.csv` and keeps `<name>.json` (units, FMUs, parameters, rows, completed) beside it.
+
+    The writing is done by a child process (csvsink.py) fed through a pipe, so that a run killed at any
+    moment, SIGKILL included, leaves whole rows and a JSON that counts them; if that process cannot be
+    started the rows are written here, in whole lines, with the JSON updated at each flush.
+    """
+
+    def __init__(self, path: Path, columns: list[str], metadata: dict, lock: FolderLock | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.meta_path = self.path.with_suffix(".json")
         self.metadata = dict(metadata)
-        self._file = open(self.path, "w", newline="")
-        self._file.write(",".join(columns) + "\n")
-        self._file.flush()
+        with open(self.path, "w", newline="") as f:
+            f.write(",".join(columns) + "\n")
         self.rows = 0
-        self.write_metadata()
+        self.last_time = None
+        self._write_json(self._current())
+        self._sink = None
+        try:
+            self._sink = subprocess.Popen(
+                [sys.executable, "-I", str(Path(__file__).with_name("csvsink.py")), str(self.path),
+                 str(self.meta_path)], stdin=subprocess.PIPE, start_new_session=True,
+                pass_fds=(lock.fd,) if lock is not None and lock.fd is not None else ())
+        except OSError:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+        self._send(b"M", strict_json(self.metadata).encode())
+
+    def _current(self) -> dict:
+        return {**self.metadata, "rows": self.rows, "last_time": self.last_time}
+
+    def _write_json(self, meta: dict) -> None:
+        tmp = self.meta_path.with_suffix(".json.tmp")
+        tmp.write_text(strict_json(meta))
+        tmp.replace(self.meta_path)
+
+    def _send(self, kind: bytes, body: bytes) -> None:
+        if self._sink is not None:
+            self._sink.stdin.write(kind + struct.pack("<Q", len(body)) + body)
+            self._sink.stdin.flush()
+        elif kind == b"R":
+            view = memoryview(body)
+            while view:
+                view = view[os.write(self._fd, view):]
+            self._write_json(self._current())
+        else:
+            self._write_json(self._current())
 
     def write_rows(self, rows: np.ndarray) -> None:
-        # %.17g writes each double so that it reads back to the same bits.
-        np.savetxt(self._file, rows, fmt="%.17g", delimiter=",")
-        self._file.flush()
+        # %.17g writes each double so that it reads back to the same bits; one write per chunk of whole lines.
+        text = io.StringIO()
+        np.savetxt(text, rows, fmt="%.17g", delimiter=",")
         self.rows += rows.shape[0]
+        self.last_time = float(rows[-1, 0])
+        self._send(b"R", text.getvalue().encode())
 
     def write_metadata(self, **updates) -> None:
         self.metadata.update(updates)
-        self.metadata["rows"] = self.rows
-        tmp = self.meta_path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(self.metadata, indent=2, default=_jsonable))
-        tmp.replace(self.meta_path)
+        self._send(b"M", strict_json(self.metadata).encode())
 
     def close(self, **updates) -> None:
-        if not self._file.closed:
-            self._file.flush()
-            self._file.close()
-        self.write_metadata(**updates)
+        self.metadata.update(updates)
+        if self._sink is not None:
+            if self._sink.poll() is None:
+                self._send(b"F", strict_json(self.metadata).encode())
+                self._sink.stdin.close()
+                self._sink.wait()
+            self._sink = None
+            self._fd = None
+        elif getattr(self, "_fd", None) is not None:
+            os.close(self._fd)
+            self._fd = None
+        self._write_json(self._current())  # the same as the sink's last JSON; also if the sink was lost
+
+
+def strict_json(obj, indent: int | None = 2) -> str:
+    """JSON text of `obj` without the NaN/Infinity tokens Python writes by default: non-finite numbers
+    become null; numpy scalars and arrays, paths and other objects become numbers, lists and strings."""
+    return json.dumps(_finite(obj), indent=indent, allow_nan=False, default=_jsonable)
+
+
+def _finite(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
 
 
 def _jsonable(value):
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return _finite(value.item())
+    if isinstance(value, np.ndarray):
+        return _finite(value.tolist())
     return str(value)
 
 

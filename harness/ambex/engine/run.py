@@ -12,8 +12,16 @@ import numpy as np
 from .algorithms import ALGORITHMS, make_algorithm
 from .fmi import ComponentError
 from .execution import Execution
-from .observers import CsvWriter, Recorder, Results
+from .observers import CsvWriter, FolderLock, Recorder, Results
 from .structure import SystemStructure
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by SIGINT (Ctrl-C) or SIGTERM; `signum` says which (exit status 128 + signum)."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
 class SimulationError(RuntimeError):
@@ -60,18 +68,36 @@ def resolve_record(ex_components: dict, record: list[str] | None) -> dict[str, l
     return out
 
 
+def check_run_name(run_name: str) -> str:
+    """`run_name` if it is a plain file name stem (the results stay in the folder chosen for them)."""
+    if (not isinstance(run_name, str) or not run_name or run_name in (".", "..") or "/" in run_name
+            or "\\" in run_name or "\0" in run_name or run_name.startswith(".")):
+        raise ValueError(f"run name {run_name!r} must be a plain file name (no folders, not starting with '.'): "
+                         "the results are written inside the output folder only")
+    return run_name
+
+
 def run_system(system: SystemStructure, *, stop_time: float | None = None, step_size: float | None = None,
                start_time: float | None = None, algorithm: str = "jacobi", record: list[str] | None = None,
                decimation: int = 1, out_dir: Path | None = None, run_name: str = "results",
-               overrides: dict[str, dict] | None = None, progress: bool = False, native: bool = True) -> Results:
+               overrides: dict[str, dict] | None = None, progress: bool = False, native: bool = True,
+               keep_rows: bool = True) -> Results:
     """Run `system` with a fixed-step algorithm and return the recorded values.
 
     Times default to the system's DefaultExperiment. With `out_dir`, the rows are also written to
-    `<out_dir>/<run_name>.csv` as the run goes, with `<run_name>.json` beside it. On an FMU error or
-    Ctrl-C the run stops, the files are completed with `"completed": false`, and SimulationError (or
-    KeyboardInterrupt) carries the results so far. With `native` (default) a traceable algorithm runs its
-    steps in the compiled executor (ambex.native) when one can be built; the numbers are the same.
+    `<out_dir>/<run_name>.csv` as the run goes, with `<run_name>.json` beside it (updated as rows are
+    flushed: "rows", "last_time"); the folder is locked for the run (FolderInUse if another run holds it).
+    On an FMU error, Ctrl-C or SIGTERM the run stops, the files are completed with `"completed": false`
+    and `"stopped_at"`, and SimulationError (or Interrupted, a KeyboardInterrupt) carries the results so
+    far. A run that fails before its first row leaves earlier results of the same name untouched.
+    `keep_rows=False` (with `out_dir`) keeps no rows in memory: memory stays bounded whatever the run's
+    length, and the returned Results has the metadata but no rows (read them from the CSV). With
+    `native` (default) a traceable algorithm runs its steps in the compiled executor (ambex.native) when
+    one can be built; the numbers are the same.
     """
+    check_run_name(run_name)
+    if not keep_rows and out_dir is None:
+        raise ValueError("keep_rows=False needs out_dir: the rows must go somewhere")
     exp = system.experiment
     start = _seconds("start time", exp.start_time if start_time is None else start_time)
     stop = _seconds("stop time", exp.stop_time if stop_time is None else stop_time)
@@ -100,8 +126,23 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         raise ValueError(f"algorithm = {algorithm!r}: give a name ({', '.join(ALGORITHMS)}) or an object with "
                          "step(ex, t, h)")
 
-    ex = Execution(system)
-    ex.record = resolve_record(ex.components, record)
+    lock = FolderLock(Path(out_dir)) if out_dir is not None else None
+    # From here on a signal only sets a flag, checked between steps: the FMUs run Python in this interpreter,
+    # and a KeyboardInterrupt raised inside one of their calls would reach pythonfmu as fmi2Fatal.
+    stop_request = _StopOnSignals()
+    try:
+        ex = Execution(system)
+    except BaseException:
+        stop_request.restore()
+        lock.release() if lock is not None else None
+        raise
+    try:
+        ex.record = resolve_record(ex.components, record)
+    except BaseException:
+        ex.terminate()
+        stop_request.restore()
+        lock.release() if lock is not None else None
+        raise
     metadata = {
         "system": system.name,
         "algorithm": algo.name,
@@ -122,23 +163,23 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     writer = None
     bar = None
     recorder = None
-    stop_request = None
     t = start
     try:
+        stop_request.check()
         ex.initialize(start, stop, overrides)
         if hasattr(algo, "initialize"):
             algo.initialize(ex)
             metadata["algorithm_options"] = dict(getattr(algo, "options", {}))
-        recorder = Recorder(ex)
+        stop_request.check()
+        recorder = Recorder(ex, keep=keep_rows)
         metadata["units"] = recorder.units
         if out_dir is not None:
-            writer = CsvWriter(Path(out_dir) / f"{run_name}.csv", recorder.columns, metadata)
+            writer = CsvWriter(Path(out_dir) / f"{run_name}.csv", recorder.columns, metadata, lock)
             recorder.listeners.append(writer)
         bar = _progress(n_steps, progress)
         recorder.sample(start)
         tick = max(1, n_steps // 200)
         wall0 = wallclock.perf_counter()
-        stop_request = _StopOnSigint()
         loop = _native_loop(ex, algo, h, recorder) if native else None
         metadata["executor"] = "native" if loop is not None else "python"
         if loop is not None:
@@ -146,8 +187,8 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         else:
             step = algo.step
             for k in range(n_steps):
-                if stop_request.raised:
-                    raise KeyboardInterrupt
+                if stop_request.signum:
+                    stop_request.check()
                 t = start + k * h
                 step(ex, t, h)
                 if (k + 1) % decimation == 0:
@@ -160,7 +201,7 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
             bar.close()
         recorder.flush()
         metadata.update(completed=True, wall_time_s=wall, real_time_factor=(stop - start) / wall if wall else None,
-                        warnings=_warnings(ex))
+                        warnings=_warnings(ex), rows=recorder.rows_recorded)
         results = Results(recorder.columns, recorder.array(), recorder.units, metadata)
         if writer is not None:
             writer.close(completed=True, wall_time_s=wall, real_time_factor=metadata["real_time_factor"],
@@ -168,22 +209,32 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
         return results
     except (ComponentError, KeyboardInterrupt) as exc:
         interrupted = isinstance(exc, KeyboardInterrupt)
-        reason = "interrupted (Ctrl-C)" if interrupted else str(exc)
+        signum = getattr(exc, "signum", signal.SIGINT)
+        reason = (f"interrupted ({'Ctrl-C' if signum == signal.SIGINT else signal.Signals(signum).name})"
+                  if interrupted else str(exc))
         partial = _partial(recorder, metadata, reason, t, exc)
         if writer is not None:
             writer.close(**partial.metadata)
         elif out_dir is not None:
-            # Failed before the first row (e.g. a parameter refused at initialization): say so on disk too.
-            CsvWriter(Path(out_dir) / f"{run_name}.csv", ["time"], partial.metadata).close()
+            # Failed before the first row (e.g. a parameter refused at initialization): say so on disk too,
+            # unless that would replace earlier results of the same name.
+            csv = Path(out_dir) / f"{run_name}.csv"
+            if not csv.exists() and not csv.with_suffix(".json").exists():
+                CsvWriter(csv, ["time"], partial.metadata).close()
+            else:
+                partial.metadata["earlier_results_kept"] = str(csv)
         if interrupted:
-            raise
+            raise Interrupted(signum) from None
         raise SimulationError(reason, partial, exc) from None
     finally:
-        if stop_request is not None:
-            stop_request.restore()
         if bar is not None:
             bar.close()
         ex.terminate()
+        if writer is not None:
+            writer.close()  # no-op if closed; after an unexpected exception it still completes the files
+        if lock is not None:
+            lock.release()
+        stop_request.restore()
 
 
 def _native_loop(ex: Execution, algo, h: float, recorder: Recorder):
@@ -199,8 +250,7 @@ def _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_req
     rows = np.empty((chunk_steps // decimation + 1, recorder.width))
     k = 0
     while k < n_steps:
-        if stop_request.raised:
-            raise KeyboardInterrupt
+        stop_request.check()
         n = min(chunk_steps, n_steps - k)
         status, done, meaning = loop.run(k, n, start, h, decimation, rows)
         n_rows = (k + done) // decimation - k // decimation
@@ -215,28 +265,42 @@ def _run_native(loop, ex, recorder, n_steps, start, h, decimation, bar, stop_req
         k += n
 
 
-class _StopOnSigint:
-    """Turns Ctrl-C into a flag the step loop checks.
+class _StopOnSignals:
+    """Turns SIGINT (Ctrl-C) and SIGTERM into a flag the run checks between steps (`check`).
 
     The FMUs run Python in this interpreter: a KeyboardInterrupt raised inside one of their calls would
-    reach pythonfmu as a Python exception (fmi2Fatal). The run stops between two steps instead.
+    reach pythonfmu as a Python exception (fmi2Fatal). The run stops between two steps instead, like
+    Ctrl-C for SIGTERM too. A signal that came when the run could no longer stop for it (while it closed)
+    is delivered again to the previous handler when this one is removed.
     """
 
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
     def __init__(self):
-        self.raised = False
-        self._previous = None
+        self.signum = 0
+        self._acted = False
+        self._previous = {}
         try:
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-        except ValueError:  # not the main thread: Ctrl-C is not ours to handle
-            self._previous = None
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        except ValueError:  # not the main thread: signals are not ours to handle
+            self._previous = {}
 
     def _handle(self, signum, frame):
-        self.raised = True
+        self.signum = self.signum or signum
+
+    def check(self) -> None:
+        if self.signum and not self._acted:
+            self._acted = True
+            raise Interrupted(self.signum)
 
     def restore(self) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        previous, self._previous = self._previous, {}
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if previous and self.signum and not self._acted:
+            self._acted = True
+            signal.raise_signal(self.signum)
 
 
 def _partial(recorder, metadata, reason, t, exc) -> Results:
@@ -244,7 +308,8 @@ def _partial(recorder, metadata, reason, t, exc) -> Results:
         t = exc.time
     elif recorder is not None and recorder.rows_recorded:
         t = recorder.last_time
-    metadata.update(completed=False, error=reason, stopped_at=t)
+    metadata.update(completed=False, error=reason, stopped_at=t,
+                    rows=recorder.rows_recorded if recorder is not None else 0)
     if isinstance(exc, ComponentError):
         metadata.update(error_component=exc.component, error_function=exc.function, error_variable=exc.variable)
     if recorder is None:

@@ -10,9 +10,10 @@
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 
-from .fmi import FmuComponent
+from .fmi import INT32, FmuComponent
 from .execution import check_fit
 from .run import run_system
 from .observers import Results
@@ -68,12 +69,12 @@ class Simulation:
     def run(self, *, stop_time: float | None = None, step_size: float | None = None, start_time: float | None = None,
             algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,
             out_dir: Path | str | None = None, run_name: str = "results", progress: bool = False,
-            overrides: dict[str, dict] | None = None) -> Results:
-        """Run the system; see ambex.master.run_system."""
+            overrides: dict[str, dict] | None = None, keep_rows: bool = True) -> Results:
+        """Run the system; see ambex.engine.run.run_system (`keep_rows=False`: rows on disk only)."""
         return run_system(self.system, stop_time=stop_time, step_size=step_size, start_time=start_time,
                           algorithm=algorithm, record=record, decimation=decimation,
                           out_dir=Path(out_dir) if out_dir is not None else None, run_name=run_name,
-                          overrides=overrides, progress=progress)
+                          overrides=overrides, progress=progress, keep_rows=keep_rows)
 
 
 def load_system(path: Path | str) -> Simulation:
@@ -85,20 +86,38 @@ def load_system(path: Path | str) -> Simulation:
 def _typed(fmi_type: str, value, name: str):
     try:
         if fmi_type == "Real":
-            return float(value)
+            number = float(value)
+            if not math.isfinite(number):  # also 1e400, which reads as inf
+                raise ValueError(f"{name}: {value!r} is not a finite number")
+            return number
         if fmi_type in ("Integer", "Enumeration"):
             if isinstance(value, str):
                 value = value.strip()
-                number = float(value)
-                if number != int(number):
+                try:
+                    number = int(value)
+                except ValueError:
+                    as_float = float(value)
+                    if not as_float.is_integer():
+                        raise ValueError from None
+                    number = int(as_float)
+            elif isinstance(value, float):
+                if not value.is_integer():
                     raise ValueError
-                return int(number)
-            if isinstance(value, float) and value != int(value):
-                raise ValueError
-            return int(value)
+                number = int(value)
+            else:
+                number = int(value)
+            if not INT32[0] <= number <= INT32[1]:
+                # ctypes would pass 4294967299 as 3: refuse instead of running another model
+                raise ValueError(f"{name}: {value!r} is outside the range of an FMI 2.0 Integer "
+                                 f"({INT32[0]} to {INT32[1]})")
+            return number
         if fmi_type == "Boolean":
             from .fmi import _as_bool
             return _as_bool(value)
         return str(value)
-    except (TypeError, ValueError):
+    except ValueError as exc:
+        if exc.args and str(exc.args[0]).startswith(f"{name}: "):
+            raise
+        raise ValueError(f"{name}: {value!r} is not a valid {fmi_type}") from None
+    except (TypeError, OverflowError):
         raise ValueError(f"{name}: {value!r} is not a valid {fmi_type}") from None

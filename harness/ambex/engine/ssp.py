@@ -439,12 +439,17 @@ def extract_ssp(ssp_path: Path | str, dest: Path | str | None = None) -> Path:
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     root = dest.resolve()
-    with zipfile.ZipFile(ssp_path) as zf:
-        for m in zf.infolist():
-            target = (root / m.filename).resolve()
-            if root != target and root not in target.parents:
-                raise ValueError(f"{ssp_path}: archive member {m.filename!r} escapes the archive")
-        zf.extractall(root)
+    try:
+        with zipfile.ZipFile(ssp_path) as zf:
+            for m in zf.infolist():
+                target = (root / m.filename).resolve()
+                if root != target and root not in target.parents:
+                    raise ValueError(f"{ssp_path}: archive member {m.filename!r} escapes the archive")
+            zf.extractall(root)
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, NotImplementedError) as exc:
+        # e.g. "Bad CRC-32": a damaged archive; leave no half-extracted copy for the next read to trust
+        (root / SSD_NAME).unlink(missing_ok=True)
+        raise ValueError(f"{ssp_path}: damaged SSP archive: {exc}") from None
     if not (root / SSD_NAME).is_file():
         raise ValueError(f"{ssp_path}: archive has no {SSD_NAME}")
     return root
@@ -572,11 +577,18 @@ def read_system(path: Path | str, extract_to: Path | str | None = None, *,
             prefix = pb.get("prefix", "")
             psrc = pb.get("source")
             if psrc:
-                ssv = _source_path(base, psrc)
+                ssv = _source_path(base, psrc).resolve()
+                if base not in ssv.parents:
+                    # A system file names its own parameter files; one elsewhere (../../etc/passwd) is not read.
+                    raise ValueError(f"{where}: parameter file {psrc!r} is outside the system's folder {base}; "
+                                     "refused")
                 if not ssv.is_file():
                     raise ValueError(f"{where}: parameter file not found: {ssv} (source={psrc!r})")
-                params.update(_read_parameter_set(etree.parse(str(ssv)).getroot(),
-                                                  f"{where} ({psrc})", prefix))
+                try:
+                    ssv_root = etree.parse(str(ssv)).getroot()
+                except etree.XMLSyntaxError as e:
+                    raise ValueError(f"{where}: parameter file {psrc!r}: invalid XML: {e}") from None
+                params.update(_read_parameter_set(ssv_root, f"{where} ({psrc})", prefix))
             pv = pb.find("ssd:ParameterValues", NSMAP)
             if pv is not None:
                 for pset in pv:
