@@ -23,9 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import diagnosis as dg
+from ..engine.observers import strict_json
 
 __all__ = ["add_arguments", "run"]
 
+RMS_RANGE = (1e-150, 1e150)  # signal units; see _load
 SIDECAR_PATTERNS = ("{name}.json", "{stem}.json", "{stem}_meta.json", "{stem}.meta.json", "{stem}_params.json")
 
 
@@ -85,8 +87,8 @@ def _sidecar_rpm(path: Path) -> tuple[float | None, Path | None]:
         if not p.is_file():
             continue
         try:
-            data = json.loads(p.read_text())
-        except (OSError, ValueError):
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError):  # unreadable, not UTF-8, not JSON, nested too deeply
             continue
         params = data.get("parameters") if isinstance(data, dict) else None
         v = params.get("shaft_speed_rpm") if isinstance(params, dict) else None
@@ -104,8 +106,17 @@ def _sidecar_rpm(path: Path) -> tuple[float | None, Path | None]:
 
 
 def _read_csv(path: Path, signal: str | None):
-    with path.open(newline="") as fh:
-        header = next(csv.reader(fh), None)
+    try:
+        encoding = "utf-8"
+        with path.open(newline="", encoding=encoding) as fh:
+            header = next(csv.reader(fh), None)
+    except UnicodeDecodeError:
+        # Not UTF-8: a header written by a Windows tool in Latin-1 (e.g. "µm/s²"); every byte is Latin-1.
+        encoding = "latin-1"
+        with path.open(newline="", encoding=encoding) as fh:
+            header = next(csv.reader(fh), None)
+    except csv.Error as e:
+        raise InputError(f"{path}: cannot read the CSV header: {e}") from None
     if not header:
         raise InputError(f"{path}: empty CSV")
     header = [h.strip() for h in header]
@@ -124,8 +135,8 @@ def _read_csv(path: Path, signal: str | None):
         )
     cols = [header.index(signal)] + ([tcol] if tcol is not None else [])
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
-    except ValueError as e:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2, encoding=encoding)
+    except (ValueError, UnicodeDecodeError) as e:
         raise InputError(f"{path}: cannot parse numeric data: {e}") from None
     x = data[:, 0]
     t = data[:, 1] if tcol is not None else None
@@ -140,21 +151,41 @@ def _read_mat(path: Path, signal: str | None):
     except Exception as e:  # noqa: BLE001 - scipy raises several types
         raise InputError(f"{path}: cannot read .mat file: {e}") from None
     keys = sorted(k for k in m if not k.startswith("__"))
-    arrays = [k for k in keys if np.asarray(m[k]).size > 1]
+    # Numeric arrays only: a .mat file may hold strings, cells or structs next to the signals.
+    arrays = [k for k in keys if isinstance(m[k], np.ndarray) and m[k].dtype.kind in "iuf" and m[k].size > 1]
     if signal is None:
         de = [k for k in arrays if k.endswith("_DE_time")]
         if not de:
-            raise InputError(f"{path}: no *_DE_time key; choose one with --signal (available: {', '.join(arrays)})")
-        info = dg.load_cwru_mat(path)
-        signal = info["keys"]["DE"]
+            raise InputError(f"{path}: no numeric *_DE_time key; choose one with --signal "
+                             f"(numeric keys: {', '.join(arrays) or 'none'})")
+        signal = sorted(de, key=lambda k: not k.startswith(f"X{_record_number(path)}"))[0]
     if signal not in m:
-        raise InputError(f"{path}: no key {signal!r} (available: {', '.join(arrays)})")
-    x = np.asarray(m[signal], dtype=float).ravel()
+        raise InputError(f"{path}: no key {signal!r} (numeric keys: {', '.join(arrays) or 'none'})")
+    x = m[signal]
+    if not (isinstance(x, np.ndarray) and x.dtype.kind in "iuf"):
+        kind = type(x).__name__ if not isinstance(x, np.ndarray) else {"U": "text", "S": "text", "O": "a cell or "
+                                                                      "struct array"}.get(x.dtype.kind, str(x.dtype))
+        raise InputError(f"{path}: key {signal!r} holds {kind}, not numbers")
+    if sum(n > 1 for n in x.shape) > 1:
+        raise InputError(f"{path}: key {signal!r} has shape {x.shape}: several channels; a signal is one column")
+    x = x.astype(float).ravel()
     rpm_keys = [k for k in keys if k.upper().endswith("RPM")]
     prefix = signal.split("_")[0]
     rpm_keys = [k for k in rpm_keys if k.startswith(prefix)] or rpm_keys
-    rpm = float(np.asarray(m[rpm_keys[0]]).ravel()[0]) if rpm_keys else None
+    rpm = None
+    if rpm_keys:
+        value = m[rpm_keys[0]]
+        if not (isinstance(value, np.ndarray) and value.dtype.kind in "iuf" and value.size == 1):
+            raise InputError(f"{path}: key {rpm_keys[0]!r} is not one number (shape "
+                             f"{getattr(value, 'shape', None)}, {getattr(value, 'dtype', type(value).__name__)}); "
+                             "give --rpm")
+        rpm = float(value.ravel()[0])
     return signal, x, rpm, (rpm_keys[0] if rpm_keys else None)
+
+
+def _record_number(path: Path) -> str:
+    """The CWRU record number in a file name such as 105.mat or 105_something.mat."""
+    return "".join(ch for ch in path.stem.split("_")[0] if ch.isdigit())[:3]
 
 
 def _geometry(args, is_mat: bool) -> tuple[dg.BearingGeometry, str]:
@@ -191,16 +222,16 @@ def _load(args):
     suffix = path.suffix.lower()
     if suffix == ".mat":
         signal, x, rpm, rpm_key = _read_mat(path, args.signal)
-        fs = args.fs if args.fs else dg.CWRU_FS
+        fs = args.fs if args.fs is not None else dg.CWRU_FS
         t0 = 0.0
         t = None
-        meta["rpm_source"] = "--rpm" if args.rpm else (f"mat key {rpm_key}" if rpm is not None else None)
-        rpm = args.rpm if args.rpm else rpm
+        meta["rpm_source"] = "--rpm" if args.rpm is not None else (f"mat key {rpm_key}" if rpm is not None else None)
+        rpm = args.rpm if args.rpm is not None else rpm
         if rpm is None:
             raise InputError(f"{path}: no RPM key in the file; give --rpm")
     elif suffix in (".csv", ".txt"):
         signal, x, t = _read_csv(path, args.signal)
-        if args.fs:
+        if args.fs is not None:
             fs = args.fs
         elif t is not None and t.size > 2:
             dt = np.diff(t)
@@ -210,7 +241,7 @@ def _load(args):
         else:
             raise InputError(f"{path}: no 'time' column; give --fs")
         t0 = float(t[0]) if t is not None else 0.0
-        if args.rpm:
+        if args.rpm is not None:
             rpm, meta["rpm_source"] = args.rpm, "--rpm"
         else:
             rpm, src = _sidecar_rpm(path)
@@ -223,9 +254,9 @@ def _load(args):
     else:
         raise InputError(f"{path}: unsupported file type {path.suffix!r} (expected .csv or .mat)")
     if not (fs > 0 and math.isfinite(fs)):
-        raise InputError(f"invalid sampling rate {fs}")
-    if not (rpm > 0):
-        raise InputError(f"shaft speed must be positive, got {rpm} rpm")
+        raise InputError(f"sampling rate {fs!r} Hz must be a finite number > 0")
+    if not (rpm > 0 and math.isfinite(rpm)):
+        raise InputError(f"shaft speed {rpm!r} rpm must be a finite number > 0")
     time = t if t is not None else t0 + np.arange(x.size) / fs
     sel = np.ones(x.size, dtype=bool)
     if args.t_start is not None:
@@ -237,6 +268,12 @@ def _load(args):
         raise InputError(f"only {x.size} samples in the selected window; check --t-start/--t-stop")
     if not np.all(np.isfinite(x)):
         raise InputError(f"signal {signal!r} contains non-finite values")
+    rms = float(np.sqrt(np.mean(np.square(x / max(np.max(np.abs(x)), 1e-300))))) * float(np.max(np.abs(x)))
+    if not RMS_RANGE[0] <= rms <= RMS_RANGE[1]:
+        # Spectra square the signal: below 1e-150 the squares underflow (1e-320 is already subnormal, with a
+        # few significant bits left), above 1e150 they overflow. Such a record is not analysed, not classified.
+        raise InputError(f"signal {signal!r} has an RMS of {rms:.3g}, outside {RMS_RANGE[0]:g} to {RMS_RANGE[1]:g} "
+                         "where its spectrum can be computed in double precision; scale it (or check the units)")
     meta.update(signal=signal, fs_hz=fs, rpm=rpm, t_start_s=float(time[sel][0]), t_stop_s=float(time[sel][-1]))
     return x, fs, rpm, meta
 
@@ -264,8 +301,22 @@ def _table(d: dg.Diagnosis, meta: dict, bearing: str) -> str:
         if sb:
             out.append(f"{'':<11} {'':>7}  sidebands mean {c.sideband_db:.1f} dB: "
                        + "  ".join(f"{ln.label}: {ln.found_hz:.2f}/{ln.snr_db:.1f}" for ln in sb))
-    out += ["", f"classification: {d.classification}  (strongest fault indicator >= {d.threshold_db:g} dB)"]
+    out += ["", _verdict(d)]
     return "\n".join(out)
+
+
+def _verdict(d: dg.Diagnosis) -> str:
+    """The classification line, saying what the threshold decided."""
+    faults = {n: c.indicator_db for n, c in d.candidates.items() if n in dg.CANDIDATES}
+    finite = {n: v for n, v in faults.items() if math.isfinite(v)}
+    if d.classification == "none":
+        if not finite:
+            return f"classification: none (no fault indicator could be computed; threshold {d.threshold_db:g} dB)"
+        name = max(finite, key=finite.get)
+        return (f"classification: none (no fault indicator reaches the {d.threshold_db:g} dB threshold; "
+                f"the strongest, {name}, is {finite[name]:.1f} dB)")
+    return (f"classification: {d.classification} (its indicator {faults[d.classification]:.1f} dB is the "
+            f"strongest and reaches the {d.threshold_db:g} dB threshold)")
 
 
 def _plot(d: dg.Diagnosis, meta: dict, path: Path) -> None:
@@ -311,7 +362,8 @@ def _plot(d: dg.Diagnosis, meta: dict, path: Path) -> None:
     ax.legend(fontsize=8.5, loc="upper right")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    # The format is given, so that matplotlib never adds a suffix: the file written is exactly `path`.
+    fig.savefig(path, format=(path.suffix[1:].lower() or "png"))
     plt.close(fig)
 
 
@@ -323,6 +375,11 @@ def run(args) -> int:
         band = _band(args.band)
         if args.harmonics < 1:
             raise InputError("--harmonics must be >= 1")
+        for option, target in (("--json", args.json), ("--png", args.png)):
+            if target is not None and target.is_dir():
+                raise InputError(f"{option} {target} is a folder; give a file name in it")
+        if args.png is not None and args.png.suffix[1:].lower() not in ("", "png", "svg", "pdf"):
+            raise InputError(f"--png {args.png}: the plot is written as .png, .svg or .pdf")
         if band not in (None, "auto") and band[1] >= 0.5 * fs:
             raise InputError(f"--band upper edge must be below fs/2 = {0.5 * fs:g} Hz")
         if not (math.isfinite(rpm) and rpm > 0):
@@ -343,7 +400,7 @@ def run(args) -> int:
                                           ("n_balls", "ball_diameter_m", "pitch_diameter_m", "contact_angle_rad")}},
                    **d.to_dict()}
             args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(out, indent=2))
+            args.json.write_text(strict_json(out))
             print(f"wrote {args.json}")
         if args.png:
             _plot(d, meta, args.png)

@@ -38,14 +38,15 @@ Plain Hilbert envelope of the *unfiltered* acceleration, Hann window, no zero pa
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import sys
 import time as wallclock
 from pathlib import Path
 
 import numpy as np
 
 from .. import diagnosis as dg
+from ..engine.observers import strict_json
 
 __all__ = ["reproduce", "add_arguments", "run", "PAPER", "RECORD", "ENVELOPE"]
 
@@ -461,18 +462,10 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
         "runs": meta,
         "files": {k: str(v) for k, v in files.items()},
     }
-    files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
+    files["summary"].write_text(strict_json(summary))
     if not quiet:
         print(format_table(summary))
     return summary
-
-
-def _json_default(v):
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, Path):
-        return str(v)
-    return str(v)
 
 
 def format_table(s: dict) -> str:
@@ -524,8 +517,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    reproduce(args.out, system_path=args.system, algorithm=args.algorithm, progress=not args.quiet,
-              quiet=args.quiet)
+    """``ambex paper``: 0 when done, 1 if a run stopped on an FMU error, 2 for a bad option or file."""
+    from ..engine.fmi import ComponentError
+    from ..engine.run import SimulationError
+
+    try:
+        reproduce(args.out, system_path=args.system, algorithm=args.algorithm, progress=not args.quiet,
+                  quiet=args.quiet)
+    except SimulationError as exc:
+        print(f"ambex paper: stopped: {exc}", file=sys.stderr)
+        return 1
+    except (ValueError, KeyError, ComponentError) as exc:
+        print(f"ambex paper: {exc.args[0] if isinstance(exc, KeyError) and exc.args else exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # --out not writable, --system missing, ...
+        print(f"ambex paper: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 
