@@ -41,6 +41,7 @@ import urllib.parse
 import urllib.request
 import warnings
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -446,7 +447,7 @@ def extract_ssp(ssp_path: Path | str, dest: Path | str | None = None) -> Path:
                 if root != target and root not in target.parents:
                     raise ValueError(f"{ssp_path}: archive member {m.filename!r} escapes the archive")
             zf.extractall(root)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, NotImplementedError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, NotImplementedError) as exc:
         # e.g. "Bad CRC-32": a damaged archive; leave no half-extracted copy for the next read to trust
         (root / SSD_NAME).unlink(missing_ok=True)
         raise ValueError(f"{ssp_path}: damaged SSP archive: {exc}") from None
