@@ -20,6 +20,7 @@ import copy
 import datetime
 import json
 import math
+import sys
 import traceback
 from typing import Any, Iterable
 
@@ -53,6 +54,9 @@ class AmbexSlave(_PythonFmuSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # pythonfmu 0.7.0 also puts the resources folder in front of sys.path at every fmi2Instantiate.
+        if len(sys.path) > 1 and sys.path[0] in sys.path[1:]:
+            del sys.path[0]
         self.author = "ambex developers"
         self.license = "MIT"
         self.version = "0.1.0"

@@ -14,18 +14,27 @@ This module is the facade most users need: `load_system` (which also knows the s
 """
 from pathlib import Path
 
-from .engine.execution import IncompatibleComponent
-from .engine.fmi import ComponentError
-from .engine.observers import Results
-from .engine.run import SimulationError, run_system
-from .engine.simulation import Simulation
+# Imported on first use (PEP 562), so that `ambex` (the command) is running, with its Ctrl-C handling, before
+# numpy, fmpy and the engine are loaded: Ctrl-C during those imports is then an exit 130, not a traceback.
+_LAZY = {"IncompatibleComponent": ".engine.execution", "ComponentError": ".engine.fmi", "Results": ".engine.observers",
+         "SimulationError": ".engine.run", "run_system": ".engine.run", "Simulation": ".engine.simulation"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ambex' has no attribute {name!r}")
+
 
 __version__ = "0.1.0"
 __all__ = ["Simulation", "load_system", "run_system", "reference", "Results", "ComponentError", "SimulationError",
            "IncompatibleComponent", "__version__"]
 
 
-def load_system(path: "Path | str | None" = None) -> Simulation:
+def load_system(path: "Path | str | None" = None) -> "Simulation":
     """Load an .ssp archive or an .ssd file (next to its FMUs); None or "default": the shipped system,
     built first if build/fmus is missing or older than the sources."""
     from .engine import simulation
@@ -36,8 +45,8 @@ def load_system(path: "Path | str | None" = None) -> Simulation:
     return simulation.load_system(path)
 
 
-def reference(sim: Simulation, *, stop_time: float | None = None, step_size: float | None = None,
-              overrides: dict | None = None) -> Results:
+def reference(sim: "Simulation", *, stop_time: float | None = None, step_size: float | None = None,
+              overrides: dict | None = None) -> "Results":
     """The paper's physics of `sim`'s system integrated monolithically (no FMU boundary); see
     `ambex.bearing.reference.simulate_reference`."""
     from .bearing.reference import simulate_reference

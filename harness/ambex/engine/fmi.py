@@ -71,6 +71,14 @@ def _route_log(env, instance_name, status, category, message):
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_route_log)
+
+# Instances of pythonfmu FMUs that were reset (fmi2Reset) instead of freed, by (folder, GUID, instance name).
+# pythonfmu 0.7.0 runs the model script anew at every fmi2Instantiate and never releases what that made
+# (about 20 kB per instance); fmi2Reset makes a fresh model object from the class it has. So a run after
+# the first takes its instances from here: memory stays flat over any number of runs in one process.
+_RESET_POOL: dict[tuple, list] = {}
+_POOL_LIMIT = 64  # instances kept in all; beyond that they are freed
+_POOL_LOCK = threading.Lock()
 _ALLOCATE = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
 _FREE = fmi2CallbackFreeMemoryTYPE(fmpy.free)
 _UNPACKED: dict[str, Path] = {}
@@ -104,12 +112,25 @@ def _free_live_instances() -> None:
     # down under its feet (heap corruption at exit); free them while Python still runs.
     for comp in list(_LIVE):
         comp.terminate_and_free()
+    with _POOL_LOCK:
+        pooled = [inst for entries in _RESET_POOL.values() for inst, _ in entries]
+        _RESET_POOL.clear()
+    for inst in pooled:
+        try:
+            inst.freeInstance()
+        except Exception:
+            pass
     release_pythonfmu_libraries()
     if _UNPACK_ROOT is not None:
         try:
             _UNPACK_ROOT.cleanup()
         except OSError:
             pass
+
+
+def _pool_size() -> int:
+    with _POOL_LOCK:
+        return sum(len(v) for v in _RESET_POOL.values())
 
 
 def release_pythonfmu_libraries() -> int:
@@ -208,23 +229,31 @@ class FmuComponent:
             self.unzip_dir = unpacked(self.fmu_path)
         except Exception as exc:  # not a zip, unreadable, ...
             raise ComponentError(self.name, "unpack", None, None, [f"cannot unpack {self.fmu_path}: {exc}"]) from None
-        cb = fmi2CallbackFunctions()
-        cb.logger = _LOGGER
-        cb.allocateMemory = _ALLOCATE
-        cb.freeMemory = _FREE
-        # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
-        # messages to the last one created.
-        env = next(_NEXT_ENVIRONMENT)
-        cb.componentEnvironment = ctypes.c_void_p(env)
+        self._pool_key = ((str(self.unzip_dir), self.guid, self.name)
+                          if (self.md.generationTool or "").startswith("PythonFMU") else None)
+        with _POOL_LOCK:
+            pooled = _RESET_POOL.get(self._pool_key) if self._pool_key else None
+            inst, env = pooled.pop() if pooled else (None, None)
+        if inst is None:
+            cb = fmi2CallbackFunctions()
+            cb.logger = _LOGGER
+            cb.allocateMemory = _ALLOCATE
+            cb.freeMemory = _FREE
+            # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
+            # messages to the last one created.
+            env = next(_NEXT_ENVIRONMENT)
+            cb.componentEnvironment = ctypes.c_void_p(env)
+            _BY_ENVIRONMENT[env] = self
+            self._callbacks = cb
+            _KEPT_CALLBACKS.append(cb)
+            inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+            try:
+                inst.instantiate(callbacks=cb, loggingOn=False)
+            except Exception as exc:
+                raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
         _BY_ENVIRONMENT[env] = self
-        self._callbacks = cb
-        _KEPT_CALLBACKS.append(cb)
-        inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
-                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        try:
-            inst.instantiate(callbacks=cb, loggingOn=False)
-        except Exception as exc:
-            raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
+        self._env = env
         self._instance = inst
         _LIVE.add(self)
         dll = inst.dll
@@ -298,6 +327,16 @@ class FmuComponent:
             self._instance.terminate()
         except Exception:
             pass  # an FMU in error state may refuse; freeing it is what matters
+        if self._pool_key is not None and _pool_size() < _POOL_LIMIT:
+            try:
+                self._instance.reset()
+            except Exception:
+                pass
+            else:
+                with _POOL_LOCK:
+                    _RESET_POOL.setdefault(self._pool_key, []).append((self._instance, self._env))
+                self._instance = None
+                return
         try:
             self._instance.freeInstance()
         except Exception:
