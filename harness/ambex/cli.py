@@ -48,34 +48,37 @@ def _main(argv: list[str] | None) -> int:
         description="Co-simulation of a ball bearing with an inner-race fault made visible by an active magnetic "
                     "bearing (Xu, Zhou, Jin): FMI 2.0 FMUs and the master that steps them.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    # Only the chosen command's module is imported (paper and diagnose load scipy, over a second): a command
+    # starts sooner, and Ctrl-C or a kill meets less start-up.
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
 
-    from .bearing import build
-    p = sub.add_parser("build", help="build the FMUs and the SSP systems (same as python build_fmu.py)",
-                       description="Build BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu (and the other FMUs) "
-                                   "and the SSP systems from fmu_src/.")
-    build.add_arguments(p)
-    p.set_defaults(handler=build.run)
+    def command(name, module, handler=None, add=None, **kw):
+        p = sub.add_parser(name, **kw)
+        if name == chosen:
+            if module is not None:
+                import importlib
+                mod = importlib.import_module(f".bearing.{module}", __package__)
+                add, handler = mod.add_arguments, mod.run
+            add(p)
+            p.set_defaults(handler=handler)
 
-    p = sub.add_parser("run", help="co-simulate a system (.ssp or .ssd) and write CSV + JSON results",
-                       formatter_class=argparse.RawDescriptionHelpFormatter,
-                       description="Co-simulate a system with a fixed-step master. Times default to the system's "
-                                   "DefaultExperiment (the shipped system: 0 to 1.2 s, H = 5e-5 s).")
-    add_run_arguments(p)
-    p.set_defaults(handler=run_command)
-
-    p = sub.add_parser("paper", help="reproduce the paper's Fig. 5: with and without AMB force (the main job)",
-                       description="Run the default system at 1800 rpm, l = 0.2 mm, 1.2 s with bias current 1 A and "
-                                   "0 A; write the figures, summary.json and the CSV results.")
-    from .bearing import paper
-    paper.add_arguments(p)
-    p.set_defaults(handler=paper.run)
-
-    p = sub.add_parser("diagnose", help="envelope analysis and fault classification of a results CSV or .mat record",
-                       description="Envelope spectrum, fault-frequency families and a classification (inner race, "
-                                   "outer race, ball, none) of one vibration signal.")
-    from .bearing import diagnose_cmd
-    diagnose_cmd.add_arguments(p)
-    p.set_defaults(handler=diagnose_cmd.run)
+    command("build", "build", help="build the FMUs and the SSP systems (same as python build_fmu.py)",
+            description="Build BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu (and the other FMUs) "
+                        "and the SSP systems from fmu_src/.")
+    command("run", None, run_command, add_run_arguments,
+            help="co-simulate a system (.ssp or .ssd) and write CSV + JSON results",
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+            description="Co-simulate a system with a fixed-step master. Times default to the system's "
+                        "DefaultExperiment (the shipped system: 0 to 1.2 s, H = 5e-5 s). Exit status: 0 done, 1 "
+                        "stopped by an FMU error, 2 bad arguments or files, 130 Ctrl-C, 143 SIGTERM.")
+    command("paper", "paper", help="reproduce the paper's Fig. 5: with and without AMB force (the main job)",
+            description="Run the default system at 1800 rpm, l = 0.2 mm, 1.2 s with bias current 1 A and "
+                        "0 A; write the figures, summary.json and the CSV results.")
+    command("diagnose", "diagnose_cmd",
+            help="envelope analysis and fault classification of a results CSV or .mat record",
+            description="Envelope spectrum, fault-frequency families and a classification (inner race, "
+                        "outer race, ball, none) of one vibration signal.")
 
     args = parser.parse_args(argv)
     if not getattr(args, "handler", None):

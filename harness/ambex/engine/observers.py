@@ -7,7 +7,6 @@ one run at a time (FolderLock); JSON is strict (a number that is not finite is w
 from __future__ import annotations
 
 import errno
-import io
 import json
 import math
 import os
@@ -198,11 +197,13 @@ class CsvWriter:
 
     def write_rows(self, rows: np.ndarray) -> None:
         # %.17g writes each double so that it reads back to the same bits; one write per chunk of whole lines.
-        text = io.StringIO()
-        np.savetxt(text, rows, fmt="%.17g", delimiter=",")
+        # (Not np.savetxt into a StringIO: that leaves reference cycles holding each chunk's text, freed only
+        # by the next garbage collection, which a run that allocates little may not trigger for a long time.)
+        line = ",".join(["%.17g"] * rows.shape[1]) + "\n"
+        text = "".join([line % tuple(row) for row in rows.tolist()])
         self.rows += rows.shape[0]
         self.last_time = float(rows[-1, 0])
-        self._send(b"R", text.getvalue().encode())
+        self._send(b"R", text.encode())
 
     def write_metadata(self, **updates) -> None:
         self.metadata.update(updates)
