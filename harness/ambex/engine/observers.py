@@ -125,20 +125,33 @@ class FolderLock:
         import fcntl
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.fd = os.open(self.folder / self.NAME, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
+        self.path = self.folder / self.NAME
+        while True:
+            self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                os.close(self.fd)
+                if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
+                    raise FolderInUse(f"{self.folder} is in use by another run (its lock {self.NAME} is held); "
+                                      "choose another --out or wait for that run to end") from None
+                raise
+            try:  # the holder before us removes the file when it is done: then lock the new one
+                if os.stat(self.path).st_ino == os.fstat(self.fd).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
             os.close(self.fd)
-            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
-                raise FolderInUse(f"{self.folder} is in use by another run (its lock {self.NAME} is held); "
-                                  "choose another --out or wait for that run to end") from None
-            raise
         os.ftruncate(self.fd, 0)
         os.write(self.fd, f"{os.getpid()}\n".encode())
 
     def release(self) -> None:
+        """Remove the lock file and unlock (a run killed before this leaves the file, which is harmless)."""
         if self.fd is not None:
+            try:
+                self.path.unlink()
+            except OSError:
+                pass
             os.close(self.fd)  # the lock goes with the last descriptor (the CSV writer process may hold one)
             self.fd = None
 
