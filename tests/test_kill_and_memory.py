@@ -167,7 +167,8 @@ def test_sigterm_and_sigint_finish_cleanly(light_ssp, tmp_path, signum, status, 
 
 
 def test_ctrl_c_during_start_up_is_exit_130_without_traceback(ssp, tmp_path):
-    runs = [(delay, start(ssp, tmp_path / f"early{k}", 0.5)) for k, delay in enumerate((0.3, 0.9, 1.5, 2.5))]
+    # 10 s of simulation: still running at the last signal however fast the machine
+    runs = [(delay, start(ssp, tmp_path / f"early{k}", 10.0)) for k, delay in enumerate((0.3, 0.9, 1.5, 2.5))]
     t0 = time.monotonic()
     for delay, proc in runs:
         time.sleep(max(0.0, t0 + delay - time.monotonic()))
@@ -175,11 +176,10 @@ def test_ctrl_c_during_start_up_is_exit_130_without_traceback(ssp, tmp_path):
     for k, (delay, proc) in enumerate(runs):
         _, err = proc.communicate(timeout=60)
         err = err.decode()
-        assert proc.returncode in (130, 0), (delay, err)  # 0: the run was already over
+        assert proc.returncode == 130, (delay, err)
         assert "Traceback" not in err and "atal" not in err, (delay, err)
         folder_released(tmp_path / f"early{k}")
         check_files(tmp_path / f"early{k}", 5e-5)
-    assert sum(proc.returncode == 130 for _, proc in runs) >= 3
 
 
 def rss_mb() -> float:

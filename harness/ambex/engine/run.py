@@ -130,18 +130,16 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     # From here on a signal only sets a flag, checked between steps: the FMUs run Python in this interpreter,
     # and a KeyboardInterrupt raised inside one of their calls would reach pythonfmu as fmi2Fatal.
     stop_request = _StopOnSignals()
+    ex = None
     try:
         ex = Execution(system)
-    except BaseException:
-        stop_request.restore()
-        lock.release() if lock is not None else None
-        raise
-    try:
         ex.record = resolve_record(ex.components, record)
     except BaseException:
-        ex.terminate()
+        if ex is not None:
+            ex.terminate()
+        if lock is not None:
+            lock.release()
         stop_request.restore()
-        lock.release() if lock is not None else None
         raise
     metadata = {
         "system": system.name,
