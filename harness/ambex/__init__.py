@@ -21,12 +21,15 @@ _LAZY = {"IncompatibleComponent": ".engine.execution", "ComponentError": ".engin
 
 
 def __getattr__(name: str):
+    import importlib
     if name in _LAZY:
-        import importlib
         value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'ambex' has no attribute {name!r}")
+    elif name in ("engine", "bearing", "diagnosis", "hosts", "fmubuild", "cli"):  # `import ambex; ambex.engine...`
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module 'ambex' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
 
 __version__ = "0.1.0"
