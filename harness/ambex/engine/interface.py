@@ -55,6 +55,7 @@ class FmuInterface:
     units: dict[str, dict[str, float]] = field(default_factory=dict)
     # output name -> the inputs it depends on directly; None: on all of them (FMI's default)
     dependencies: dict[str, set[str] | None] = field(default_factory=dict)
+    generation_tool: str = ""
 
     def variable(self, name: str) -> Variable:
         try:
@@ -116,7 +117,7 @@ def read_interface(fmu_path: Path | str) -> FmuInterface:
         dependencies[unknown.variable.name] = (None if deps is None
                                                else {d.name for d in deps if d.causality == "input"})
     return FmuInterface(path, md.modelName, md.guid, md.coSimulation.modelIdentifier, variables, units,
-                        dependencies)
+                        dependencies, md.generationTool or "")
 
 
 def check_fit(system, interfaces: dict[str, FmuInterface], names: list[str] | None = None) -> None:
