@@ -11,9 +11,13 @@ an argument (the argument's type is the function object, new in every process) n
 the loop selects the right-hand side by an integer (RHS_PLANT, RHS_SHAFT, RHS_PEDESTAL) through `_rhs`,
 and every right-hand side takes the same arguments, its held inputs packed into one vector. `literally`
 compiles one loop per integer, without the other branches, and the right-hand sides are inlined by numba
-(`jit_inline`): then LLVM sees the four stages of a step together and computes what stages 2 and 3 share
-(the same t + h/2: cage angle, sines, cosines) once. Measured against the three separate loops (CPU time,
-10 RK4 steps, interleaved runs): the same numbers bit for bit, 1.5x faster; without the inlining 1.45x slower.
+(`jit_inline`), as the three loops had them. Measured against the three separate loops (CPU time, 10 RK4
+steps, two series of interleaved runs, min of 4 each): the same numbers bit for bit; plant 6.7 -> 6.5-7.0 us,
+with the AMB law 6.7-7.6 -> 7.1-8.7 us, shaft 6.7-7.0 -> 6.4-7.3 us, pedestal 1.3 -> 1.55 us (without the
+inlining: 1.45x slower). The first
+compilation of the three kernels takes 14 s instead of 8 s of CPU (once per source version: cached). Inlining
+contact_forces as well would make the kernel 1.5x faster than the three loops (LLVM then shares the sines and
+cosines of stages 2 and 3, both at t + h/2) but its first compilation 4x slower (32 s): not done.
 """
 from __future__ import annotations
 
@@ -83,7 +87,7 @@ def ball_offsets(n_balls: int) -> np.ndarray:
     return np.vstack((phase, np.cos(phase), np.sin(phase)))
 
 
-@jit_inline
+@jit
 def contact_forces(t, dx, dy, p, defects, balls, extra):
     """(F_bx, F_by) [N] on the pedestal from all balls at time t, eqs. (2), (11)-(17).
 
