@@ -23,7 +23,8 @@ import ambex
 
 CHECKOUT = Path(ambex.__file__).resolve().parents[2]
 README = CHECKOUT / "README.md"
-RUNNERS = {"python": [sys.executable, "-"], "sh": ["bash", "-e", "-o", "pipefail", "-s"]}
+BASH = ["bash", "-e", "-o", "pipefail", "-s"]
+RUNNERS = {"python": [sys.executable, "-"], "py": [sys.executable, "-"], "sh": BASH, "bash": BASH, "shell": BASH}
 NOT_RUN = re.compile(r"<!--\s*not-run:\s*(?P<why>.*?)\s*-->")
 FENCE = re.compile(r"^```(?P<lang>[\w-]*)\s*$")
 SKIP = shutil.ignore_patterns(".git", ".venv", "venv", "build", "out", "ambex-run", "__pycache__", "*.egg-info",
