@@ -96,7 +96,7 @@ def run_system(system: SystemStructure, *, stop_time: float | None = None, step_
     far. A run that fails before its first row leaves earlier results of the same name untouched.
     `keep_rows=False` (with `out_dir`) keeps no rows in memory: memory stays bounded whatever the run's
     length, and the returned Results has the metadata but no rows (read them from the CSV). With
-    `native` (default) a traceable algorithm runs its steps in the compiled executor (ambex.native) when
+    `native` (default) a traceable algorithm runs its steps in the compiled executor (engine.native) when
     one can be built; the numbers are the same.
     """
     check_run_name(run_name)
