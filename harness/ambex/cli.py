@@ -13,6 +13,8 @@ examples:
   ambex run build/fmus/ambex.ssp --set BiasCurrent.i_bias=0.5 --record BearingPedestal.a_y_p
   ambex run default --replace BiasCurrent=my_controller.fmu --algorithm gauss-seidel
   ambex diagnose out/results.csv --signal BearingPedestal.a_y_p --rpm 1800
+  ambex sweep default --vary BiasCurrent.i_bias=0:2:5 --vary BearingPedestal.shaft_speed=600,1800 --out out/sw
+  ambex study amb-gain --out out/amb-gain     where the AMB helps and where it misleads (heat maps)
 """
 
 
@@ -50,6 +52,22 @@ def main(argv: list[str] | None = None) -> int:
     from .bearing import diagnose_cmd
     diagnose_cmd.add_arguments(p)
     p.set_defaults(handler=diagnose_cmd.run)
+
+    p = sub.add_parser("sweep", help="a parameter study on Dask: cases of a design, bearing features per case",
+                       description="Run a system for every case of a design (grid, Latin hypercube, random, or a "
+                                   "CSV of cases) on a Dask cluster, with the features of ambex.diagnosis per case, "
+                                   "into a Parquet dataset. Rerun the same command to continue a killed sweep.")
+    from .sweep import cli as sweep_cli
+    from .bearing import study
+    sweep_cli.add_arguments(p)
+    study.add_feature_arguments(p)
+    p.set_defaults(handler=study.sweep_command)
+
+    p = sub.add_parser("study", help="shipped studies: amb-gain (where the AMB makes a fault visible)",
+                       description="amb-gain: inner-race indicator and BPFI amplitude over bias current x shaft "
+                                   "speed x dent length, with sensor noise; heat maps of the gain against 0 A.")
+    study.add_study_arguments(p)
+    p.set_defaults(handler=study.study_command)
 
     args = parser.parse_args(argv)
     if not getattr(args, "handler", None):

@@ -212,7 +212,7 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
     finish. Returns counts; the rows are in `read_results(out_dir)`."""
     import time
 
-    from .runner import run_jobs
+    from . import runner
 
     p = plan(system_path, design, **settings)
     store = ResultStore(out_dir, p.columns)
@@ -223,13 +223,16 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
     done = store.statuses()
     skip = {"ok", "failed"} if not retry_failed else {"ok"}
     todo = [j for j in p.jobs if done.get(j.case_id) not in skip]
-    meta = store.read_meta()
-    if meta is None:
-        p.meta["created"] = _now()
-        store.write_meta(p.meta)
     summary = SweepSummary(Path(out_dir), len(p.jobs), len(p.jobs) - len(todo), 0, 0, 0, 0.0)
     if not todo:
         return summary
+    try:
+        client, cluster = runner.connect(scheduler, workers)
+    except runner.SchedulerUnreachable as exc:
+        raise SweepError(str(exc)) from None
+    if store.read_meta() is None:
+        p.meta["created"] = _now()
+        store.write_meta(p.meta)
     bar = _Bar(len(todo)) if progress else None
     t0 = time.perf_counter()
 
@@ -246,9 +249,10 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
                 summary.failures.append(f"{row['case_id']}: {row.get('error')}")
 
     try:
-        run_jobs(todo, on_result, scheduler=scheduler, workers=workers,
-                 progress=(lambda row, running: bar.update(row, running)) if bar else None)
+        runner.run_jobs(client, todo, on_result,
+                        progress=(lambda row, running: bar.update(row, running)) if bar else None)
     finally:
+        runner.close(client, cluster)
         if bar is not None:
             bar.close()
         summary.wall_time_s = time.perf_counter() - t0

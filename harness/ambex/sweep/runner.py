@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 import os
-import time
 import uuid
 from typing import Callable, Iterable
 
@@ -52,9 +51,8 @@ def connect(scheduler: str | None, workers: int | None):
     return client, None
 
 
-def run_jobs(jobs: Iterable[CaseJob], on_result: Callable[[CaseJob, dict], None], *, scheduler: str | None = None,
-             workers: int | None = None, progress=None) -> None:
-    """Run `jobs` on Dask, calling `on_result(job, {"row": ..., "series": ...})` as each finishes (any order).
+def run_jobs(client, jobs: Iterable[CaseJob], on_result: Callable[[CaseJob, dict], None], *, progress=None) -> None:
+    """Run `jobs` on the cluster of `client` (from `connect`), calling `on_result(job, {"row": ..., "series": ...})` as each finishes (any order).
 
     A job whose worker died (SIGKILL, out of memory) is retried on another worker by Dask; one that kills
     its workers repeatedly comes back as a failed row saying so. `progress(done_row, running)` is called
@@ -65,7 +63,6 @@ def run_jobs(jobs: Iterable[CaseJob], on_result: Callable[[CaseJob, dict], None]
     from distributed.scheduler import KilledWorker
 
     jobs = list(jobs)
-    client, cluster = connect(scheduler, workers)
     pending = iter(jobs)
     by_future = {}
     try:
@@ -79,7 +76,6 @@ def run_jobs(jobs: Iterable[CaseJob], on_result: Callable[[CaseJob, dict], None]
             return fut
 
         queue = as_completed([submit(j) for _, j in zip(range(window), pending)])
-        last_poll, running = 0.0, 0
         for fut in queue:
             job = by_future.pop(fut)
             try:
@@ -100,17 +96,15 @@ def run_jobs(jobs: Iterable[CaseJob], on_result: Callable[[CaseJob, dict], None]
             if nxt is not None:
                 queue.add(submit(nxt))
             if progress is not None:
-                now = time.monotonic()
-                if now - last_poll > 1.0:
-                    last_poll = now
-                    try:
-                        running = sum(len(v) for v in client.processing().values())
-                    except Exception:  # noqa: BLE001 - only for display
-                        running = min(len(by_future), threads)
-                progress(result["row"], min(running, len(by_future)))
+                # Submitted and not finished, at most one per worker thread: the cases running now.
+                running = min(len(by_future), threads)
+                progress(result["row"], running)
     finally:
         for fut in list(by_future):
             fut.cancel()
-        client.close()
-        if cluster is not None:
-            cluster.close()
+
+
+def close(client, cluster) -> None:
+    client.close()
+    if cluster is not None:
+        cluster.close()
