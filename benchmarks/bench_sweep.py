@@ -1,0 +1,122 @@
+"""Throughput of `ambex sweep` on a LocalCluster: cases per minute with 1 and 2 workers, per-case overhead,
+memory per worker, and what keeping the FMUs loaded between cases costs (re-instantiate vs fmi2Reset).
+
+    python benchmarks/bench_sweep.py [--cases N] [--stop-time T]
+
+Uses build/fmus/ambex.ssp (built if missing). Each case is the default system with its own bias current,
+recording the pedestal acceleration, with the bearing features (noise 0.05 m/s2). Throughput is measured
+between the first and the last case to finish (cluster start-up and the first case of each worker, which
+loads the FMUs and the numba cache, excluded). The per-case overhead compares the sweep's time per case
+(1 worker) with the same case run warm in this process through the public API plus its features, i.e.
+what one `ambex run` of the case costs without Python start-up. The machine is shared: compare the ratios
+of one run. Goals from issue 10: 2 workers >= 1.8x one; overhead <= 10 %. No asserts.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+
+def jobs_for(ssp: Path, n: int, stop: float, offset: float, features):
+    from ambex.sweep import Design, parse_vary, plan
+    spec = "BiasCurrent.i_bias=" + ",".join(repr(offset + k / n) for k in range(n))
+    return plan(ssp, Design(tuple(parse_vary([spec]))), stop_time=stop, features=features).jobs
+
+
+def sweep_rate(ssp: Path, workers: int, n: int, stop: float, offset: float, features) -> dict:
+    import psutil
+    from ambex.sweep import runner
+
+    jobs = jobs_for(ssp, n, stop, offset, features)
+    client, cluster = runner.connect(None, workers)
+    # Warm every worker (FMUs unpacked and loaded, numba cache read) with one case each first.
+    warm = jobs_for(ssp, workers, stop, offset + 5.0, features)
+    runner.run_jobs(client, warm, lambda job, res: None)
+    finished, case_walls = [], []
+
+    def on_result(job, res):
+        finished.append(time.perf_counter())
+        case_walls.append(res["row"]["wall_time_s"])
+
+    t0 = time.perf_counter()
+    runner.run_jobs(client, jobs, on_result)
+    total = time.perf_counter() - t0
+    rss = client.run(lambda: psutil.Process().memory_info().rss)
+    runner.close(client, cluster)
+    return {"workers": workers, "cases": n, "wall_s": total, "cases_per_min": 60.0 * n / total,
+            "median_case_wall_s": statistics.median(case_walls), "rss_mib": [v / 2 ** 20 for v in rss.values()]}
+
+
+def warm_single(ssp: Path, stop: float, features, repeats: int) -> float:
+    from ambex.sweep.worker import prepare
+    job = jobs_for(ssp, 2, stop, 0.3, features)[0]
+    walls = []
+    for _ in range(repeats + 1):
+        t0 = time.perf_counter()
+        res = prepare(job).run(**job.run)
+        features(res)
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls[1:])
+
+
+def reset_vs_instantiate(ssp: Path, repeats: int = 30) -> dict:
+    """Per FMU of the system: ms for fmi2Instantiate + setup + fmi2FreeInstance, and for fmi2Reset."""
+    from ambex.engine.fmi import FmuComponent
+    from ambex.engine.simulation import load_system
+    out = {}
+    for comp in load_system(ssp).system.components:
+        c = FmuComponent(comp.name, comp.fmu_path)
+        c.instantiate()
+        c.terminate_and_free()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            c.instantiate()
+            c.call("setupExperiment", 0.0, None, 0.0, 1.0)
+            c.terminate_and_free()
+        inst = (time.perf_counter() - t0) / repeats * 1e3
+        c.instantiate()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            c._instance.reset()
+            c.call("setupExperiment", 0.0, None, 0.0, 1.0)
+        reset = (time.perf_counter() - t0) / repeats * 1e3
+        c.terminate_and_free()
+        out[comp.name] = (inst, reset)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=16)
+    ap.add_argument("--stop-time", type=float, default=0.4)
+    args = ap.parse_args()
+
+    from ambex.bearing.build import default_ssp_path
+    from ambex.bearing.features import BearingFeatures
+    ssp = default_ssp_path(build_if_missing=True)
+    features = BearingFeatures(window_start=args.stop_time / 2, noise_rms=0.05)
+
+    single = warm_single(ssp, args.stop_time, features, repeats=5)
+    one = sweep_rate(ssp, 1, args.cases, args.stop_time, 0.0, features)
+    two = sweep_rate(ssp, 2, args.cases, args.stop_time, 0.01, features)
+    fmus = reset_vs_instantiate(ssp)
+
+    print(f"case: default system, {args.stop_time:g} s at H = 5e-5 s, features with noise; {args.cases} cases per sweep")
+    print(f"one case, warm, in this process (run + features): {single * 1e3:.0f} ms")
+    for r in (one, two):
+        print(f"{r['workers']} worker(s): {r['cases_per_min']:.0f} cases/min ({r['wall_s']:.1f} s for {r['cases']}), "
+              f"median case on its worker {r['median_case_wall_s'] * 1e3:.0f} ms, "
+              f"RSS per worker {', '.join(f'{m:.0f}' for m in r['rss_mib'])} MiB")
+    print(f"speed-up 2 workers / 1 worker: {two['cases_per_min'] / one['cases_per_min']:.2f}x (goal >= 1.8x)")
+    per_case = 60.0 / one["cases_per_min"]
+    print(f"per-case time in a 1-worker sweep {per_case * 1e3:.0f} ms vs {single * 1e3:.0f} ms warm: overhead "
+          f"{(per_case / single - 1) * 100:+.1f} % (goal <= 10 %); on the worker "
+          f"{(one['median_case_wall_s'] / single - 1) * 100:+.1f} %")
+    for name, (inst, reset) in fmus.items():
+        print(f"{name}: instantiate + setup + free {inst:.2f} ms, reset + setup {reset:.2f} ms")
+
+
+if __name__ == "__main__":
+    main()
