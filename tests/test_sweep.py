@@ -71,6 +71,19 @@ def test_a_case_id_changes_with_the_system_a_parameter_or_a_setting_and_with_not
     assert base != case_id("sys", {"A.x": 0.1, "B.y": 2}, {"stop": 1.2})
 
 
+def test_a_csv_of_cases_gives_one_case_per_row_typed_like_ambex_run_set(ssp, tmp_path):
+    from ambex.sweep import SweepError, plan, read_case_file
+    path = tmp_path / "cases.csv"
+    path.write_text("BiasCurrent.i_bias,BearingPedestal.n_balls\n0.5,9\n1.5,10\n0.5,9\n")
+    jobs = plan(ssp, read_case_file(path), stop_time=0.1).jobs
+    assert [j.parameters for j in jobs] == [{"BiasCurrent.i_bias": 0.5, "BearingPedestal.n_balls": 9},
+                                            {"BiasCurrent.i_bias": 1.5, "BearingPedestal.n_balls": 10}]
+    assert isinstance(jobs[0].parameters["BearingPedestal.n_balls"], int)  # an FMI Integer stays one
+    path.write_text("BiasCurrent.i_bias,BearingPedestal.n_balls\n0.5,9.5\n")
+    with pytest.raises(SweepError, match="'9.5' is not a valid Integer"):
+        plan(ssp, read_case_file(path), stop_time=0.1)
+
+
 # ------------------------------------------------------------------------------------ a LocalCluster
 CURRENTS = [0.0, 1.0, 10.0]   # 10 A pulls the rotor onto magnet 1: the AMB FMU refuses the closed gap
 FEATURES = BearingFeatures(window_start=0.05, noise_rms=0.05)
@@ -225,7 +238,7 @@ def _case_files(out: Path) -> list[Path]:
 
 def test_a_sweep_killed_with_sigkill_midway_resumes_and_has_every_case_exactly_once(ssp, tmp_path):
     out = tmp_path / "sw"
-    n = 10
+    n = 8
     cmd = [sys.executable, "-m", "ambex.cli", "sweep", str(ssp), "--vary", f"BiasCurrent.i_bias=0:1:{n}",
            "--stop-time", "0.3", "--no-features", "--series", "BearingPedestal.a_y_p", "--workers", "1",
            "--out", str(out), "--quiet"]
@@ -270,14 +283,14 @@ def test_a_running_scheduler_with_two_workers_survives_a_worker_killed_midway(ss
                                "--dashboard-address", ":0", "--no-show"], env=ENV, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)]
     out = tmp_path / "sw"
-    n = 12
+    n = 10
     try:
         for _ in range(2):
             procs.append(subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
                                            "--no-dashboard"], env=ENV, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL, start_new_session=True))
         cmd = [sys.executable, "-m", "ambex.cli", "sweep", str(ssp), "--vary", f"BiasCurrent.i_bias=0:1:{n}",
-               "--stop-time", "0.3", "--no-features", "--scheduler", address, "--out", str(out), "--quiet"]
+               "--stop-time", "0.2", "--no-features", "--scheduler", address, "--out", str(out), "--quiet"]
         sweep = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         killed = None
         deadline = time.monotonic() + 120

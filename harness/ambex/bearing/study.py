@@ -202,20 +202,20 @@ def amb_gain_figures(df, out_dir: Path, threshold_db: float, noise_rms: float) -
             ("amb_gain_bpfi.png", bpfi, "BPFI envelope amplitude: gain against 0 A", "dB (20 log10 ratio)")):
         if not faulty:
             break
-        fig = paper._canvas((3.6 * len(faulty) + 0.8, 3.4))
+        fig = paper._canvas((max(6.0, 3.6 * len(faulty) + 1.2), 3.8))
         axes = fig.subplots(1, len(faulty), squeeze=False)[0]
         lim = max(3.0, float(np.nanmax(np.abs(np.concatenate([table[d][2].ravel() for d in faulty])))))
         for ax, d in zip(axes, faulty):
-            im = _heat(ax, *table[d], cmap="RdBu_r", vmin=-lim, vmax=lim)
+            im = _heat(ax, *table[d], cmap="RdBu_r", vmin=-lim, vmax=lim, marks=_class_marks(df, d))
             ax.set_title(f"dent l = {d * 1e3:g} mm", fontsize=9)
         fig.colorbar(im, ax=list(axes), label=label, shrink=0.9)
-        fig.suptitle(f"{title} (virtual accelerometer noise {noise_rms:g} m/s2 RMS)", fontsize=10)
+        fig.suptitle(f"{title}\nvirtual accelerometer noise {noise_rms:g} m/s2 RMS; IR: diagnose() finds the "
+                     "inner-race fault", fontsize=9)
         fig.savefig(out_dir / name)
         files.append(out_dir / name)
     if 0.0 in ind:
         currents, speeds, level = value_table(df, 0.0, "indicator_inner_race_db")
-        _, _, cls = value_table(df, 0.0, "classification")
-        marks = np.vectorize(lambda c: "" if c in (None, "none") or c != c else _abbrev(c))(cls)
+        marks = _class_marks(df, 0.0)
         fig = paper._canvas((9.0, 3.6))
         a1, a2 = fig.subplots(1, 2)
         im = _heat(a1, currents, speeds, level.astype(float), cmap="viridis", vmin=0,
@@ -227,11 +227,17 @@ def amb_gain_figures(df, out_dir: Path, threshold_db: float, noise_rms: float) -
         im = _heat(a2, c2, s2, m2, cmap="RdBu_r", vmin=-lim, vmax=lim)
         a2.set_title("healthy bearing: indicator gain against 0 A [dB]", fontsize=8)
         fig.colorbar(im, ax=a2, label="dB")
-        fig.suptitle("l = 0 (no dent); letters: what diagnose() classifies (IR inner race, OR outer, B ball)",
-                     fontsize=9)
+        fig.suptitle(f"l = 0 (no dent), noise {noise_rms:g} m/s2 RMS; letters: a fault diagnose() would report "
+                     "(IR inner race, OR outer race, B ball); none here means none", fontsize=9)
         fig.savefig(out_dir / "amb_gain_healthy.png")
         files.append(out_dir / "amb_gain_healthy.png")
     return files
+
+
+def _class_marks(df, dent: float) -> np.ndarray:
+    """Per (current, speed) of `dent`: the classification abbreviated, "" for none."""
+    _, _, cls = value_table(df, dent, "classification")
+    return np.vectorize(lambda c: "" if not isinstance(c, str) or c == "none" else _abbrev(c), otypes=[str])(cls)
 
 
 def _abbrev(cls: str) -> str:
