@@ -177,10 +177,13 @@ def test_an_out_folder_of_another_study_is_refused_saying_what_differs(local_swe
     ("BearingPedestal.f_BPFI=1,2", ["calculatedParameter"]),
     ("AmbActuator.i1=0,1", ["driven by the connection BiasCurrent.i1 -> AmbActuator.i1"]),
     ("BiasCurrent.i_bias=uniform(0,2)", ["--design lhs"]),
+    ("BiasCurrent.i_bias=0,1 --signal BearingPedestal.a_z_p", ["cannot record BearingPedestal.a_z_p"]),
+    ("BiasCurrent.i_bias=0,1 --scheduler tcp://127.0.0.1:99999", ["no Dask scheduler answers at"]),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(ssp, tmp_path, capsys, vary, words):
     out = tmp_path / "sw"
-    rc = main(["sweep", str(ssp), "--vary", vary, "--stop-time", "0.1", "--out", str(out), "--quiet"])
+    vary, *more = vary.split(" ")
+    rc = main(["sweep", str(ssp), "--vary", vary, *more, "--stop-time", "0.1", "--out", str(out), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 2
     assert len(err.splitlines()) == 1 and err.startswith("ambex sweep: ")

@@ -169,6 +169,13 @@ def plan(system_path: Path | str, design: Design | CaseFile, *, stop_time: float
                         + (series or [])))
     if record is None and features is None and not series:
         wanted = None  # every output, as `ambex run`
+    for name in wanted or []:
+        comp, _, var = name.partition(".")
+        try:
+            sim.system.component(comp)
+            sim.describe(comp).variable(var)
+        except KeyError as exc:
+            raise SweepError(f"cannot record {name}: {exc.args[0] if exc.args else exc}") from None
     run = {"stop_time": float(stop), "step_size": float(step), "start_time": float(start),
            "algorithm": algorithm, "record": wanted, "decimation": int(decimation)}
     settings = {"run": run, "fixed": fixed_typed, "features": features.settings() if features is not None else None,
@@ -220,6 +227,7 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
         store.check_folder(p.identity)
     except StudyConflict as exc:
         raise SweepError(str(exc)) from None
+    store.remove_leftovers()
     done = store.statuses()
     skip = {"ok", "failed"} if not retry_failed else {"ok"}
     todo = [j for j in p.jobs if done.get(j.case_id) not in skip]

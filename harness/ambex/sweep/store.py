@@ -101,6 +101,13 @@ class ResultStore:
         os.replace(tmp, self.meta_path)
 
     # ------------------------------------------------------------------ cases
+    def remove_leftovers(self) -> None:
+        """Delete the hidden temporary files a killed sweep left half-written (never a finished case)."""
+        for folder in (self.cases_dir, self.series_dir):
+            if folder.is_dir():
+                for tmp in folder.glob(".*.tmp"):
+                    tmp.unlink(missing_ok=True)
+
     def statuses(self) -> dict[str, str]:
         """case_id -> status of every case on disk."""
         if not self.cases_dir.is_dir():
