@@ -14,6 +14,7 @@ of one run. Goals from issue 10: 2 workers >= 1.8x one; overhead <= 10 %. No ass
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -34,11 +35,11 @@ def sweep_rate(ssp: Path, workers: int, n: int, stop: float, offset: float, feat
     # Warm every worker (FMUs unpacked and loaded, numba cache read) with one case each first.
     warm = jobs_for(ssp, workers, stop, offset + 5.0, features)
     runner.run_jobs(client, warm, lambda job, res: None)
-    finished, case_walls = [], []
+    case_walls, case_cpus = [], []
 
     def on_result(job, res):
-        finished.append(time.perf_counter())
         case_walls.append(res["row"]["wall_time_s"])
+        case_cpus.append(res["row"]["cpu_time_s"])
 
     t0 = time.perf_counter()
     runner.run_jobs(client, jobs, on_result)
@@ -46,19 +47,22 @@ def sweep_rate(ssp: Path, workers: int, n: int, stop: float, offset: float, feat
     rss = client.run(lambda: psutil.Process().memory_info().rss)
     runner.close(client, cluster)
     return {"workers": workers, "cases": n, "wall_s": total, "cases_per_min": 60.0 * n / total,
-            "median_case_wall_s": statistics.median(case_walls), "rss_mib": [v / 2 ** 20 for v in rss.values()]}
+            "mean_case_wall_s": statistics.mean(case_walls), "mean_case_cpu_s": statistics.mean(case_cpus),
+            "cores_used": sum(case_cpus) / total, "rss_mib": [v / 2 ** 20 for v in rss.values()]}
 
 
-def warm_single(ssp: Path, stop: float, features, repeats: int) -> float:
+def warm_single(ssp: Path, stop: float, features, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU time [s] of one case run warm in this process (set, run, features)."""
     from ambex.sweep.worker import prepare
     job = jobs_for(ssp, 2, stop, 0.3, features)[0]
-    walls = []
+    walls, cpus = [], []
     for _ in range(repeats + 1):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = prepare(job).run(**job.run)
         features(res)
         walls.append(time.perf_counter() - t0)
-    return statistics.median(walls[1:])
+        cpus.append(time.process_time() - c0)
+    return statistics.median(walls[1:]), statistics.median(cpus[1:])
 
 
 def reset_vs_instantiate(ssp: Path, repeats: int = 30) -> dict:
@@ -98,22 +102,24 @@ def main() -> None:
     ssp = default_ssp_path(build_if_missing=True)
     features = BearingFeatures(window_start=args.stop_time / 2, noise_rms=0.05)
 
-    single = warm_single(ssp, args.stop_time, features, repeats=5)
+    single, single_cpu = warm_single(ssp, args.stop_time, features, repeats=5)
     one = sweep_rate(ssp, 1, args.cases, args.stop_time, 0.0, features)
     two = sweep_rate(ssp, 2, args.cases, args.stop_time, 0.01, features)
     fmus = reset_vs_instantiate(ssp)
-
+    print(f"load average now: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"case: default system, {args.stop_time:g} s at H = 5e-5 s, features with noise; {args.cases} cases per sweep")
-    print(f"one case, warm, in this process (run + features): {single * 1e3:.0f} ms")
+    print(f"one case, warm, in this process (set + run + features): wall {single * 1e3:.0f} ms, CPU {single_cpu * 1e3:.0f} ms")
     for r in (one, two):
-        print(f"{r['workers']} worker(s): {r['cases_per_min']:.0f} cases/min ({r['wall_s']:.1f} s for {r['cases']}), "
-              f"median case on its worker {r['median_case_wall_s'] * 1e3:.0f} ms, "
-              f"RSS per worker {', '.join(f'{m:.0f}' for m in r['rss_mib'])} MiB")
+        print(f"{r['workers']} worker(s): {r['cases_per_min']:.0f} cases/min ({r['wall_s']:.1f} s for {r['cases']}); "
+              f"per case on its worker: wall {r['mean_case_wall_s'] * 1e3:.0f} ms, CPU {r['mean_case_cpu_s'] * 1e3:.0f} ms; "
+              f"cores the workers got: {r['cores_used']:.2f}; RSS per worker "
+              f"{', '.join(f'{m:.0f}' for m in r['rss_mib'])} MiB")
     print(f"speed-up 2 workers / 1 worker: {two['cases_per_min'] / one['cases_per_min']:.2f}x (goal >= 1.8x)")
     per_case = 60.0 / one["cases_per_min"]
-    print(f"per-case time in a 1-worker sweep {per_case * 1e3:.0f} ms vs {single * 1e3:.0f} ms warm: overhead "
-          f"{(per_case / single - 1) * 100:+.1f} % (goal <= 10 %); on the worker "
-          f"{(one['median_case_wall_s'] / single - 1) * 100:+.1f} %")
+    print(f"1 worker: {per_case * 1e3:.0f} ms per case in the sweep vs {single * 1e3:.0f} ms warm here: "
+          f"{(per_case / single - 1) * 100:+.1f} % (goal <= 10 %); CPU per case on the worker vs here: "
+          f"{(one['mean_case_cpu_s'] / single_cpu - 1) * 100:+.1f} %; sweep wall per case vs the worker's own: "
+          f"{(per_case / one['mean_case_wall_s'] - 1) * 100:+.1f} %")
     for name, (inst, reset) in fmus.items():
         print(f"{name}: instantiate + setup + free {inst:.2f} ms, reset + setup {reset:.2f} ms")
 

@@ -19,7 +19,7 @@ FORMAT = "ambex-sweep/1"
 
 #: Columns every row has, before the parameters and the features.
 BASE_COLUMNS = {
-    "case_id": "string", "status": "string", "error": "string", "wall_time_s": "float64",
+    "case_id": "string", "status": "string", "error": "string", "wall_time_s": "float64", "cpu_time_s": "float64",
     "simulation_wall_time_s": "float64", "worker": "string", "worker_pid": "int64", "finished": "string",
     "series_file": "string",
 }

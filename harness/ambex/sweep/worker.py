@@ -57,7 +57,7 @@ def prepare(job: CaseJob) -> Simulation:
 
 def execute(job: CaseJob) -> dict:
     """Run one case; never raises for a case that fails: the row says status "failed" and why."""
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     row = {"case_id": job.case_id, "worker_pid": os.getpid(), "worker": _worker_name()}
     series = None
     with _LOCK:
@@ -80,6 +80,8 @@ def execute(job: CaseJob) -> dict:
         except Exception as exc:  # noqa: BLE001 - a bad case must not stop the sweep
             row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
     row["wall_time_s"] = time.perf_counter() - t0
+    # CPU time of the whole worker process over the case: wall / CPU > 1 means the machine was busy.
+    row["cpu_time_s"] = time.process_time() - cpu0
     return {"row": row, "series": series}
 
 
