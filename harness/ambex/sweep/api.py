@@ -197,7 +197,9 @@ def plan(system_path: Path | str, design: Design | CaseFile, *, stop_time: float
         if overlap:
             raise SweepError(f"feature columns {overlap} clash with parameter names")
         columns.update(features.columns())
-    identity = {"system": key, "design": design.describe(), "settings": settings}
+    # Where the CSV of cases lies does not make another study; its content does.
+    identity = {"system": key, "design": {k: v for k, v in design.describe().items() if k != "file"},
+                "settings": settings}
     meta = {
         "identity": identity,
         "system": {"path": str(system_path), "name": sim.system.name, "components": components,
