@@ -26,7 +26,7 @@ from ambex.sweep import Design, parse_spec, parse_vary, read_results, read_serie
 from ambex.sweep.api import case_id
 
 HERE = Path(__file__).parent
-DASK = Path(sys.executable).parent / "dask"
+DASK = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
 
@@ -282,14 +282,14 @@ def test_a_running_scheduler_with_two_workers_survives_a_worker_killed_midway(ss
 
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+    procs = [subprocess.Popen([*DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--dashboard-address", ":0", "--no-show"], env=ENV, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)]
     out = tmp_path / "sw"
     n = 10
     try:
         for _ in range(2):
-            procs.append(subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
+            procs.append(subprocess.Popen([*DASK, "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
                                            "--no-dashboard"], env=ENV, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL, start_new_session=True))
         cmd = [sys.executable, "-m", "ambex.cli", "sweep", str(ssp), "--vary", f"BiasCurrent.i_bias=0:1:{n}",
