@@ -309,6 +309,17 @@ def test_a_running_scheduler_with_two_workers_survives_a_worker_killed_midway(ss
         stdout, stderr = sweep.communicate(timeout=60)
         assert sweep.returncode == 0, stderr
         assert killed is not None, "the sweep finished before both workers had run a case"
+        # What each live worker kept loaded across its cases: one system, each of its three FMUs unpacked once.
+        from distributed import Client
+
+        def _kept_loaded() -> dict:  # nested: sent to the workers by value
+            import os as os_
+            from ambex.engine import fmi
+            from ambex.sweep import worker
+            return {"pid": os_.getpid(), "systems": len(worker._SYSTEMS), "unpacked_fmus": len(fmi._UNPACKED)}
+
+        with Client(address, timeout=10) as client:
+            kept = client.run(_kept_loaded)
     finally:
         for p in procs[::-1]:
             p.terminate()
@@ -322,6 +333,10 @@ def test_a_running_scheduler_with_two_workers_survives_a_worker_killed_midway(ss
     assert sorted(df["BiasCurrent.i_bias"]) == list(np.linspace(0, 1, n))
     assert killed in set(df["worker_pid"])     # it ran cases before it died ...
     assert len(set(df["worker_pid"])) >= 2     # ... and the others ran the rest
+    runs = df["worker_pid"].value_counts()
+    busy = [k for k in kept.values() if runs.get(k["pid"], 0) >= 2]
+    assert busy, (kept, runs)
+    assert all(k == {"pid": k["pid"], "systems": 1, "unpacked_fmus": 3} for k in busy)
 
 
 def test_the_sweep_machinery_knows_nothing_about_bearings():
