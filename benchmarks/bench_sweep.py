@@ -65,6 +65,19 @@ def warm_single(ssp: Path, stop: float, features, repeats: int) -> tuple[float, 
     return statistics.median(walls[1:]), statistics.median(cpus[1:])
 
 
+def command_run(ssp: Path, stop: float) -> float:
+    """Wall time [s] of `ambex run` of one case as a command (Python start-up, imports, FMU loading included)."""
+    import subprocess
+    import sys
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "ambex.cli", "run", str(ssp), "--set", "BiasCurrent.i_bias=0.3",
+                        "--stop-time", str(stop), "--record", "BearingPedestal.a_y_p", "--out", tmp, "--quiet"],
+                       check=True)
+        return time.perf_counter() - t0
+
+
 def reset_vs_instantiate(ssp: Path, repeats: int = 30) -> dict:
     """Per FMU of the system: ms for fmi2Instantiate + setup + fmi2FreeInstance, and for fmi2Reset."""
     from ambex.engine.fmi import FmuComponent
@@ -106,6 +119,7 @@ def main() -> None:
     one = sweep_rate(ssp, 1, args.cases, args.stop_time, 0.0, features)
     two = sweep_rate(ssp, 2, args.cases, args.stop_time, 0.01, features)
     fmus = reset_vs_instantiate(ssp)
+    command = command_run(ssp, args.stop_time)
     print(f"load average now: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"case: default system, {args.stop_time:g} s at H = 5e-5 s, features with noise; {args.cases} cases per sweep")
     print(f"one case, warm, in this process (set + run + features): wall {single * 1e3:.0f} ms, CPU {single_cpu * 1e3:.0f} ms")
@@ -120,6 +134,7 @@ def main() -> None:
           f"{(per_case / single - 1) * 100:+.1f} % (goal <= 10 %); CPU per case on the worker vs here: "
           f"{(one['mean_case_cpu_s'] / single_cpu - 1) * 100:+.1f} %; sweep wall per case vs the worker's own: "
           f"{(per_case / one['mean_case_wall_s'] - 1) * 100:+.1f} %")
+    print(f"`ambex run` of one case as a command (no features): {command:.2f} s")
     for name, (inst, reset) in fmus.items():
         print(f"{name}: instantiate + setup + free {inst:.2f} ms, reset + setup {reset:.2f} ms")
 
