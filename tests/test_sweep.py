@@ -179,6 +179,8 @@ def test_an_out_folder_of_another_study_is_refused_saying_what_differs(local_swe
     ("BiasCurrent.i_bias=uniform(0,2)", ["--design lhs"]),
     ("BiasCurrent.i_bias=0,1 --signal BearingPedestal.a_z_p", ["cannot record BearingPedestal.a_z_p"]),
     ("BiasCurrent.i_bias=0,1 --scheduler tcp://127.0.0.1:99999", ["no Dask scheduler answers at"]),
+    ("BiasCurrent.i_bias=0,1 --set BiasCurrent.i_bias=1", ["both varied and set to one value"]),
+    ("BiasCurrent.i_bias=0,1 --window-start 0.5", ["analysis window starts at 0.5 s, outside the run"]),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(ssp, tmp_path, capsys, vary, words):
     out = tmp_path / "sw"
