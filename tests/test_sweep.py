@@ -345,3 +345,34 @@ def test_the_sweep_machinery_knows_nothing_about_bearings():
     from test_layout import HARNESS, _violations
     forbidden = ("ambex.bearing", "ambex.diagnosis", "ambex.hosts", "ambex_model", "ambex_fmukit")
     assert _violations(HARNESS / "sweep", forbidden) == []
+
+
+# ------------------------------------------------------------------------------------ ambex study amb-gain
+def test_the_gain_tables_compare_each_case_with_0_a_at_the_same_speed_and_dent():
+    from ambex.bearing.study import gain_table
+    rows = [{"status": "ok", "BearingPedestal.dent_length": d, "BearingPedestal.shaft_speed": n,
+             "BiasCurrent.i_bias": i, "v": v}
+            for d in (0.0, 2e-4) for n in (600.0, 1800.0) for i, v in ((0.0, 0.5 + n / 1e4), (1.0, 5.0 + n / 1e3))]
+    df = pd.DataFrame(rows)
+    currents, speeds, diff = gain_table(df, "v")[2e-4]
+    assert list(currents) == [0.0, 1.0] and list(speeds) == [600.0, 1800.0]
+    assert np.array_equal(diff[0], [0.0, 0.0])
+    assert np.allclose(diff[1], [5.6 - 0.56, 6.8 - 0.68])
+    _, _, db = gain_table(df, "v", ratio_db=True)[0.0]
+    assert np.allclose(db[1], [20.0, 20.0])  # ten times the amplitude: +20 dB
+
+
+def test_ambex_study_amb_gain_runs_its_grid_and_draws_the_maps(tmp_path, fmu_dir, monkeypatch):
+    # The study runs the shipped default system; point it at the session's FMUs.
+    from ambex.bearing import study
+    monkeypatch.setattr(study, "_system", lambda arg: write_default_ssp(fmu_dir))
+    out = tmp_path / "amb"
+    assert main(["study", "amb-gain", "--currents", "0,1", "--speeds", "1800", "--dents", "0,0.0002",
+                 "--stop-time", "0.3", "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    for name in ("amb_gain_indicator.png", "amb_gain_bpfi.png", "amb_gain_healthy.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    df = read_results(out / "sweep")
+    assert len(df) == 4 and (df["status"] == "ok").all()
+    dent = df[df["BearingPedestal.dent_length"] == 2e-4].set_index("BiasCurrent.i_bias")
+    # The paper's claim at its own point: the BPFI envelope peak rises under the AMB force.
+    assert dent.loc[1.0, "env_bpfi_m_s2"] > dent.loc[0.0, "env_bpfi_m_s2"]

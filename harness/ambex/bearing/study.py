@@ -92,8 +92,9 @@ def add_study_arguments(p: argparse.ArgumentParser) -> None:
     for name, spec in AMB_GAIN.items():
         flag = {"BiasCurrent.i_bias": "--currents", "BearingPedestal.shaft_speed": "--speeds",
                 "BearingPedestal.dent_length": "--dents"}[name]
-        p.add_argument(flag, default=spec, metavar="SPEC", help=f"{name} (default {spec}); must include 0"
-                       if flag != "--speeds" else f"{name} (default {spec})")
+        p.add_argument(flag, default=spec, metavar="SPEC", help=f"{name} (default {spec})"
+                       + ("; must include 0" if flag == "--currents" else "; 0 gives the healthy-bearing map"
+                          if flag == "--dents" else ""))
     p.add_argument("--stop-time", type=float, default=AMB_GAIN_RUN["stop_time"], metavar="T",
                    help=f"run length [s] (default {AMB_GAIN_RUN['stop_time']}); analysed over its second half")
     p.add_argument("--noise", type=float, default=paper.SENSOR_NOISE_RMS, metavar="RMS",
@@ -114,8 +115,8 @@ def study_command(args) -> int:
     try:
         design = Design(tuple(parse_vary([f"{k}={v}" for k, v in vary.items()])))
         for spec in design.specs:
-            if spec.name != "BearingPedestal.shaft_speed" and not any(float(v) == 0.0 for v in spec.values):
-                raise DesignError(f"{spec.name} = {spec.text}: the maps compare against 0, so 0 must be a value")
+            if spec.name == "BiasCurrent.i_bias" and not any(float(v) == 0.0 for v in spec.values):
+                raise DesignError(f"--currents {spec.text}: the maps compare against 0 A, so 0 must be a value")
         summary = run_sweep(system_path, design, args.out / "sweep", scheduler=args.scheduler,
                             workers=args.workers, progress=not args.quiet, stop_time=args.stop_time,
                             step_size=AMB_GAIN_RUN["step"], features=features)
