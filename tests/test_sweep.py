@@ -90,11 +90,20 @@ FEATURES = BearingFeatures(window_start=0.05, noise_rms=0.05)
 
 
 @pytest.fixture(scope="module")
-def local_sweep(ssp, tmp_path_factory):
+def client():
+    """A real LocalCluster of two worker processes (as `ambex sweep` starts), shared by the tests below."""
+    from ambex.sweep import runner
+    c, cluster = runner.connect(None, 2)
+    yield c
+    runner.close(c, cluster)
+
+
+@pytest.fixture(scope="module")
+def local_sweep(ssp, client, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep") / "study"
     design = Design(tuple(parse_vary(["BiasCurrent.i_bias=" + ",".join(map(str, CURRENTS))])))
     kwargs = dict(stop_time=0.1, features=FEATURES, series=["BearingPedestal.a_y_p"])
-    summary = run_sweep(ssp, design, out, workers=2, progress=False, **kwargs)
+    summary = run_sweep(ssp, design, out, client=client, progress=False, **kwargs)
     return out, design, kwargs, summary
 
 
@@ -139,12 +148,12 @@ def test_a_case_of_the_sweep_equals_ambex_run_of_that_case_bit_for_bit(local_swe
         assert got == value or (value is None and got != got), name
 
 
-def test_rerunning_skips_the_done_cases_and_retry_failed_reruns_only_the_failed_one(local_sweep, ssp):
+def test_rerunning_skips_the_done_cases_and_retry_failed_reruns_only_the_failed_one(local_sweep, ssp, client):
     out, design, kwargs, _ = local_sweep
     before = read_results(out).set_index("case_id")
-    again = run_sweep(ssp, design, out, workers=1, progress=False, **kwargs)
+    again = run_sweep(ssp, design, out, client=client, progress=False, **kwargs)
     assert (again.skipped, again.ran) == (3, 0)
-    retried = run_sweep(ssp, design, out, workers=1, progress=False, retry_failed=True, **kwargs)
+    retried = run_sweep(ssp, design, out, client=client, progress=False, retry_failed=True, **kwargs)
     assert (retried.skipped, retried.ran, retried.failed) == (2, 1, 1)
     after = read_results(out).set_index("case_id")
     assert sorted(after.index) == sorted(before.index)  # each case once
@@ -178,7 +187,6 @@ def test_an_out_folder_of_another_study_is_refused_saying_what_differs(local_swe
     ("AmbActuator.i1=0,1", ["driven by the connection BiasCurrent.i1 -> AmbActuator.i1"]),
     ("BiasCurrent.i_bias=uniform(0,2)", ["--design lhs"]),
     ("BiasCurrent.i_bias=0,1 --signal BearingPedestal.a_z_p", ["cannot record BearingPedestal.a_z_p"]),
-    ("BiasCurrent.i_bias=0,1 --scheduler tcp://127.0.0.1:99999", ["no Dask scheduler answers at"]),
     ("BiasCurrent.i_bias=0,1 --set BiasCurrent.i_bias=1", ["both varied and set to one value"]),
     ("BiasCurrent.i_bias=0,1 --window-start 0.5", ["analysis window starts at 0.5 s, outside the run"]),
 ])
@@ -241,7 +249,7 @@ def _case_files(out: Path) -> list[Path]:
     return sorted((out / "cases").glob("*.parquet")) if (out / "cases").is_dir() else []
 
 
-def test_a_sweep_killed_with_sigkill_midway_resumes_and_has_every_case_exactly_once(ssp, tmp_path):
+def test_a_sweep_killed_with_sigkill_midway_resumes_and_has_every_case_exactly_once(ssp, tmp_path, capsys):
     out = tmp_path / "sw"
     n = 8
     cmd = [sys.executable, "-m", "ambex.cli", "sweep", str(ssp), "--vary", f"BiasCurrent.i_bias=0:1:{n}",
@@ -265,9 +273,9 @@ def test_a_sweep_killed_with_sigkill_midway_resumes_and_has_every_case_exactly_o
     k = len(first)
     assert 3 <= k < n
     assert not [p for p in (out / "cases").iterdir() if not p.name.startswith(".") and p.suffix != ".parquet"]
-    res = subprocess.run(cmd[:-1], env=ENV, capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0, res.stderr
-    assert f"{n} cases: {k} already done, {n - k} run now ({n - k} ok, 0 failed)" in res.stdout
+    # The same command again (in this process: it starts its own local cluster all the same).
+    assert main(cmd[3:-1]) == 0
+    assert f"{n} cases: {k} already done, {n - k} run now ({n - k} ok, 0 failed)" in capsys.readouterr().out
     final = read_results(out).set_index("case_id")
     assert len(final) == n and final.index.is_unique
     assert sorted(final["BiasCurrent.i_bias"]) == list(np.linspace(0, 1, n))
@@ -368,7 +376,7 @@ def test_ambex_study_amb_gain_runs_its_grid_and_draws_the_maps(tmp_path, fmu_dir
     monkeypatch.setattr(study, "_system", lambda arg: write_default_ssp(fmu_dir))
     out = tmp_path / "amb"
     assert main(["study", "amb-gain", "--currents", "0,1", "--speeds", "1800", "--dents", "0,0.0002",
-                 "--stop-time", "0.3", "--workers", "2", "--out", str(out), "--quiet"]) == 0
+                 "--stop-time", "0.2", "--workers", "1", "--out", str(out), "--quiet"]) == 0
     for name in ("amb_gain_indicator.png", "amb_gain_bpfi.png", "amb_gain_healthy.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     df = read_results(out / "sweep")

@@ -214,11 +214,15 @@ def plan(system_path: Path | str, design: Design | CaseFile, *, stop_time: float
 
 
 def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path | str, *,
-              scheduler: str | None = None, workers: int | None = None, retry_failed: bool = False,
+              scheduler: str | None = None, workers: int | None = None, client=None, retry_failed: bool = False,
               progress: bool = True, **settings) -> SweepSummary:
     """Plan the sweep (see `plan` for the settings), refuse an out folder of another study, and run every
     case not yet on disk (with `retry_failed`, also those that failed) on Dask; rows are written as cases
-    finish. Returns counts; the rows are in `read_results(out_dir)`."""
+    finish. Returns counts; the rows are in `read_results(out_dir)`.
+
+    The cluster: `client` (a distributed.Client of yours, left open), else the scheduler at `scheduler`,
+    else a LocalCluster of `workers` processes (default one per core) started and stopped here.
+    """
     import time
 
     from . import runner
@@ -236,10 +240,13 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
     summary = SweepSummary(Path(out_dir), len(p.jobs), len(p.jobs) - len(todo), 0, 0, 0, 0.0)
     if not todo:
         return summary
-    try:
-        client, cluster = runner.connect(scheduler, workers)
-    except runner.SchedulerUnreachable as exc:
-        raise SweepError(str(exc)) from None
+    own = client is None
+    cluster = None
+    if own:
+        try:
+            client, cluster = runner.connect(scheduler, workers)
+        except runner.SchedulerUnreachable as exc:
+            raise SweepError(str(exc)) from None
     if store.read_meta() is None:
         p.meta["created"] = _now()
         store.write_meta(p.meta)
@@ -262,7 +269,8 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
         runner.run_jobs(client, todo, on_result,
                         progress=(lambda row, running: bar.update(row, running)) if bar else None)
     finally:
-        runner.close(client, cluster)
+        if own:
+            runner.close(client, cluster)
         if bar is not None:
             bar.close()
         summary.wall_time_s = time.perf_counter() - t0
