@@ -8,6 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..engine.fmi import ComponentError
 from .api import SweepError, run_sweep
 from .design import DESIGNS, Design, DesignError, parse_vary, read_case_file
 
@@ -74,8 +75,11 @@ def run(args, system_path: Path, features=None) -> int:
                             stop_time=args.stop_time, step_size=args.step, start_time=args.start_time,
                             algorithm=args.algorithm, features=features, series=args.series or None,
                             series_every=args.series_every, fixed=fixed_from_args(args.set))
-    except (SweepError, DesignError) as exc:
+    except (SweepError, DesignError, ComponentError) as exc:  # ComponentError: an FMU that cannot be read
         print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"{prog}: cannot write the sweep folder {args.out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     if not args.quiet:
         print(f"{summary.total} cases: {summary.skipped} already done, {summary.ran} run now "
