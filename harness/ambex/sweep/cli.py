@@ -81,6 +81,10 @@ def run(args, system_path: Path, features=None) -> int:
     except OSError as exc:
         print(f"{prog}: cannot write the sweep folder {args.out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; the finished cases are in {args.out / 'cases'}: run the same command again "
+              "to do the rest", file=sys.stderr)
+        return 130
     if not args.quiet:
         print(f"{summary.total} cases: {summary.skipped} already done, {summary.ran} run now "
               f"({summary.ok} ok, {summary.failed} failed) in {summary.wall_time_s:.1f} s; results: "
