@@ -36,19 +36,27 @@ def sweep_rate(ssp: Path, workers: int, n: int, stop: float, offset: float, feat
     warm = jobs_for(ssp, workers, stop, offset + 5.0, features)
     runner.run_jobs(client, warm, lambda job, res: None)
     case_walls, case_cpus = [], []
+    import tempfile
+    from ambex.sweep import ResultStore
+    tmp = tempfile.TemporaryDirectory()
+    store = ResultStore(tmp.name, {"BiasCurrent.i_bias": "float64", **features.columns()})
 
     def on_result(job, res):
         case_walls.append(res["row"]["wall_time_s"])
         case_cpus.append(res["row"]["cpu_time_s"])
+        store.write_case({**job.parameters, **res["row"]}, res["series"])  # as run_sweep does
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     runner.run_jobs(client, jobs, on_result)
     total = time.perf_counter() - t0
+    # This process: the local cluster's scheduler, the client and the Parquet writer.
+    client_cpu = (time.process_time() - c0) / n
+    tmp.cleanup()
     rss = client.run(lambda: psutil.Process().memory_info().rss)
     runner.close(client, cluster)
     return {"workers": workers, "cases": n, "wall_s": total, "cases_per_min": 60.0 * n / total,
             "mean_case_wall_s": statistics.mean(case_walls), "mean_case_cpu_s": statistics.mean(case_cpus),
-            "cores_used": sum(case_cpus) / total, "rss_mib": [v / 2 ** 20 for v in rss.values()]}
+            "cores_used": sum(case_cpus) / total, "client_cpu_per_case_s": client_cpu, "rss_mib": [v / 2 ** 20 for v in rss.values()]}
 
 
 def warm_single(ssp: Path, stop: float, features, repeats: int) -> tuple[float, float]:
@@ -126,9 +134,16 @@ def main() -> None:
     for r in (one, two):
         print(f"{r['workers']} worker(s): {r['cases_per_min']:.0f} cases/min ({r['wall_s']:.1f} s for {r['cases']}); "
               f"per case on its worker: wall {r['mean_case_wall_s'] * 1e3:.0f} ms, CPU {r['mean_case_cpu_s'] * 1e3:.0f} ms; "
-              f"cores the workers got: {r['cores_used']:.2f}; RSS per worker "
+              f"cores the workers got: {r['cores_used']:.2f}; scheduler + client + writer CPU per case "
+              f"{r['client_cpu_per_case_s'] * 1e3:.0f} ms; RSS per worker "
               f"{', '.join(f'{m:.0f}' for m in r['rss_mib'])} MiB")
     print(f"speed-up 2 workers / 1 worker: {two['cases_per_min'] / one['cases_per_min']:.2f}x (goal >= 1.8x)")
+    # On an idle machine with as many cores as workers, the workers share the cores with this process:
+    # 2 cores give 2 / (case CPU + 2 x this process's CPU per case) cases per second.
+    c_case, c_here = two["mean_case_cpu_s"], two["client_cpu_per_case_s"]
+    print(f"expected on 2 idle cores from CPU times: 2 workers {2 / (c_case + 2 * c_here):.2f} cases/s against "
+          f"1 worker {1 / max(c_case, one['mean_case_cpu_s']):.2f}; ratio "
+          f"{(2 / (c_case + 2 * c_here)) * max(c_case, one['mean_case_cpu_s']):.2f}x")
     per_case = 60.0 / one["cases_per_min"]
     print(f"1 worker: {per_case * 1e3:.0f} ms per case in the sweep vs {single * 1e3:.0f} ms warm here: "
           f"{(per_case / single - 1) * 100:+.1f} % (goal <= 10 %); CPU per case on the worker vs here: "
