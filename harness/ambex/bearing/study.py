@@ -228,8 +228,8 @@ def amb_gain_figures(df, out_dir: Path, threshold_db: float, noise_rms: float) -
         im = _heat(a2, c2, s2, m2, cmap="RdBu_r", vmin=-lim, vmax=lim)
         a2.set_title("healthy bearing: indicator gain against 0 A [dB]", fontsize=8)
         fig.colorbar(im, ax=a2, label="dB")
-        fig.suptitle(f"l = 0 (no dent), noise {noise_rms:g} m/s2 RMS; letters: a fault diagnose() would report "
-                     "(IR inner race, OR outer race, B ball); none here means none", fontsize=9)
+        fig.suptitle(f"healthy bearing (l = 0), virtual accelerometer noise {noise_rms:g} m/s2 RMS\n"
+                     "a letter marks a fault diagnose() reports (IR inner race, OR outer race, B ball)", fontsize=9)
         fig.savefig(out_dir / "amb_gain_healthy.png")
         files.append(out_dir / "amb_gain_healthy.png")
     return files
