@@ -302,6 +302,9 @@ def test_a_running_scheduler_with_two_workers_survives_a_worker_killed_midway(ss
             procs.append(subprocess.Popen([*DASK, "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
                                            "--no-dashboard"], env=ENV, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL, start_new_session=True))
+        from distributed import Client
+        with Client(address, timeout=30) as probe:  # both workers up before the sweep starts
+            probe.wait_for_workers(2, timeout=60)
         cmd = [sys.executable, "-m", "ambex.cli", "sweep", str(ssp), "--vary", f"BiasCurrent.i_bias=0:1:{n}",
                "--stop-time", "0.2", "--no-features", "--scheduler", address, "--out", str(out), "--quiet"]
         sweep = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -320,8 +323,6 @@ def test_a_running_scheduler_with_two_workers_survives_a_worker_killed_midway(ss
         assert sweep.returncode == 0, stderr
         assert killed is not None, "the sweep finished before both workers had run a case"
         # What each live worker kept loaded across its cases: one system, each of its three FMUs unpacked once.
-        from distributed import Client
-
         def _kept_loaded() -> dict:  # nested: sent to the workers by value
             import os as os_
             from ambex.engine import fmi
