@@ -201,6 +201,16 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(ssp, tmp_path, capsys, 
     assert not out.exists()
 
 
+def test_a_dry_run_lists_the_cases_and_writes_nothing(ssp, tmp_path, capsys):
+    out = tmp_path / "sw"
+    assert main(["sweep", str(ssp), "--vary", "BiasCurrent.i_bias=0:1:3", "--vary", "BearingPedestal.shaft_speed=600,1800",
+                 "--stop-time", "0.1", "--out", str(out), "--dry-run"]) == 0
+    text = capsys.readouterr().out
+    assert "6 cases: 0 already done, 6 would run" in text
+    assert "BiasCurrent.i_bias=0.5, BearingPedestal.shaft_speed=1800.0" in text
+    assert not out.exists()
+
+
 def test_a_folder_that_is_not_a_sweep_is_not_touched(ssp, tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("mine")
     rc = main(["sweep", str(ssp), "--vary", "BiasCurrent.i_bias=0,1", "--stop-time", "0.1", "--out", str(tmp_path),

@@ -58,6 +58,7 @@ class SweepSummary:
     failed: int
     wall_time_s: float
     failures: list[str] = field(default_factory=list)
+    todo: list[dict] = field(default_factory=list)
 
 
 def system_key(sim: Simulation) -> tuple[str, dict]:
@@ -215,10 +216,11 @@ def plan(system_path: Path | str, design: Design | CaseFile, *, stop_time: float
 
 def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path | str, *,
               scheduler: str | None = None, workers: int | None = None, client=None, retry_failed: bool = False,
-              progress: bool = True, **settings) -> SweepSummary:
+              progress: bool = True, dry_run: bool = False, **settings) -> SweepSummary:
     """Plan the sweep (see `plan` for the settings), refuse an out folder of another study, and run every
     case not yet on disk (with `retry_failed`, also those that failed) on Dask; rows are written as cases
-    finish. Returns counts; the rows are in `read_results(out_dir)`.
+    finish. Returns counts; the rows are in `read_results(out_dir)`. With `dry_run`, only checks and counts:
+    nothing runs and nothing is written (`summary.todo` lists the cases that would run).
 
     The cluster: `client` (a distributed.Client of yours, left open), else the scheduler at `scheduler`,
     else a LocalCluster of `workers` processes (default one per core) started and stopped here.
@@ -233,12 +235,14 @@ def run_sweep(system_path: Path | str, design: Design | CaseFile, out_dir: Path 
         store.check_folder(p.identity)
     except StudyConflict as exc:
         raise SweepError(str(exc)) from None
-    store.remove_leftovers()
+    if not dry_run:
+        store.remove_leftovers()
     done = store.statuses()
     skip = {"ok", "failed"} if not retry_failed else {"ok"}
     todo = [j for j in p.jobs if done.get(j.case_id) not in skip]
-    summary = SweepSummary(Path(out_dir), len(p.jobs), len(p.jobs) - len(todo), 0, 0, 0, 0.0)
-    if not todo:
+    summary = SweepSummary(Path(out_dir), len(p.jobs), len(p.jobs) - len(todo), 0, 0, 0, 0.0,
+                           todo=[j.parameters for j in todo])
+    if not todo or dry_run:
         return summary
     own = client is None
     cluster = None

@@ -42,6 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="use a running Dask scheduler (default: a local cluster of one worker process per core)")
     p.add_argument("--workers", type=int, metavar="N", help="worker processes of the local cluster (default: cores)")
     p.add_argument("--retry-failed", action="store_true", help="run the cases that failed before again")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check everything and list the cases that would run; run and write nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
 
@@ -74,7 +76,7 @@ def run(args, system_path: Path, features=None) -> int:
                             workers=args.workers, retry_failed=args.retry_failed, progress=not args.quiet,
                             stop_time=args.stop_time, step_size=args.step, start_time=args.start_time,
                             algorithm=args.algorithm, features=features, series=args.series or None,
-                            series_every=args.series_every, fixed=fixed_from_args(args.set))
+                            series_every=args.series_every, fixed=fixed_from_args(args.set), dry_run=args.dry_run)
     except (SweepError, DesignError, ComponentError) as exc:  # ComponentError: an FMU that cannot be read
         print(f"{prog}: {exc}", file=sys.stderr)
         return 2
@@ -85,6 +87,13 @@ def run(args, system_path: Path, features=None) -> int:
         print(f"{prog}: interrupted; the finished cases are in {args.out / 'cases'}: run the same command again "
               "to do the rest", file=sys.stderr)
         return 130
+    if args.dry_run:
+        print(f"{summary.total} cases: {summary.skipped} already done, {len(summary.todo)} would run")
+        for case in summary.todo[:10]:
+            print("  " + ", ".join(f"{k}={v!r}" for k, v in case.items()))
+        if len(summary.todo) > 10:
+            print(f"  ... and {len(summary.todo) - 10} more")
+        return 0
     if not args.quiet:
         print(f"{summary.total} cases: {summary.skipped} already done, {summary.ran} run now "
               f"({summary.ok} ok, {summary.failed} failed) in {summary.wall_time_s:.1f} s; results: "
