@@ -32,14 +32,15 @@ def sweep_rate(ssp: Path, workers: int, n: int, stop: float, offset: float, feat
 
     jobs = jobs_for(ssp, n, stop, offset, features)
     client, cluster = runner.connect(None, workers)
-    # Warm every worker (FMUs unpacked and loaded, numba cache read) with one case each first.
-    warm = jobs_for(ssp, workers, stop, offset + 5.0, features)
-    runner.run_jobs(client, warm, lambda job, res: None)
-    case_walls, case_cpus = [], []
     import tempfile
     from ambex.sweep import ResultStore
     tmp = tempfile.TemporaryDirectory()
     store = ResultStore(tmp.name, {"BiasCurrent.i_bias": "float64", **features.columns()})
+    # Warm every worker (FMUs unpacked and loaded, numba cache read) with one case each first, and this
+    # process's writer (pyarrow imported).
+    warm = jobs_for(ssp, workers, stop, offset + 5.0, features)
+    runner.run_jobs(client, warm, lambda job, res: store.write_case({**job.parameters, **res["row"]}))
+    case_walls, case_cpus = [], []
 
     def on_result(job, res):
         case_walls.append(res["row"]["wall_time_s"])
