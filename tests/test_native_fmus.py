@@ -30,6 +30,7 @@ from ambex.bearing.systems import default_system, split_system, write_default_ss
 from ambex.engine.fmi import unpacked
 from ambex.engine.run import run_system
 from ambex.engine.ssp import read_system
+from ambex.engine.structure import drop_unmatched_optional
 
 from conftest import FMI2_ERROR
 
@@ -357,7 +358,9 @@ def _host_script(folder: Path, system: str, where: Path, *, steps: int, state: b
 
     sys_ = read_system(folder / ("ambex.ssp" if system == "default" else "ambex-split.ssp"))
     fmus = [unpack(c.name, folder / f"{c.name}.fmu", where) for c in sys_.components]
-    text = script(fmus, connections=[(f"{c.src}.{c.src_var}", f"{c.dst}.{c.dst_var}") for c in sys_.connections],
+    # The connections a host wires: optional ones (sensor signals BiasCurrent does not read) only where both ends exist.
+    wired, _ = drop_unmatched_optional(sys_, {f.name: f.vr for f in fmus})
+    text = script(fmus, connections=[(f"{c.src}.{c.src_var}", f"{c.dst}.{c.dst_var}") for c in wired.connections],
                   stop_time=steps * H, step_size=H, unload=[(fmus[k].name, 20) for k in unload])
     if state:  # after the run, before the first unload
         lines = text.splitlines()

@@ -53,11 +53,10 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"v_x_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
     {"v_y_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
     {"dx_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    v[V_dx_sp] = y[0] - y[2];
-    v[V_dy_sp] = y[1] - y[3];
-    v[V_v_dx_sp] = y[4] - y[6]; /* what an AMB controller's velocity sensor sees */
-    v[V_v_dy_sp] = y[5] - y[7];
-}
+    {"dy_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
+    {"v_dx_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
+    {"v_dy_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
+};
 
 /* internal state: ys = [x_s, y_s, vx_s, vy_s], then F_bx, F_by and the pedestal position they were
  * computed with */
