@@ -27,6 +27,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmpy import read_model_description
+
 from ..engine.simulation import Simulation, _typed, load_system
 from .design import CaseFile, Design, DesignError
 from .store import ResultStore, StudyConflict, type_of
@@ -69,9 +71,11 @@ def system_key(sim: Simulation) -> tuple[str, dict]:
     for comp in sim.system.components:
         digest = hashlib.sha256(comp.fmu_path.read_bytes()).hexdigest()
         desc = sim.describe(comp.name)
+        # The engine's FmuInterface (issue12-engine) names variables, not the header: read that from the file.
+        md = read_model_description(str(comp.fmu_path), validate=False)
         components[comp.name] = {"fmu": str(comp.fmu_path), "sha256": digest, "guid": desc.guid,
-                                 "model_name": desc.model_name, "generation_tool": desc.md.generationTool,
-                                 "model_version": getattr(desc.md, "version", None),
+                                 "model_name": desc.model_name, "generation_tool": md.generationTool,
+                                 "model_version": getattr(md, "version", None),
                                  "parameters": dict(comp.parameters)}
     exp = sim.system.experiment
     h.update(json.dumps({"components": {n: {k: v for k, v in c.items() if k not in ("fmu",)}
