@@ -217,7 +217,10 @@ def test_shipped_build_is_rebuilt_when_the_sources_change(tmp_path, monkeypatch)
     assert build.is_current(out) and (out / "ambex.ssp").is_file()
     # the native build (issue 8) next to the Python one, with its own systems
     assert (out / "native" / "ambex.ssp").is_file() and (out / "native" / "ambex-split.ssp").is_file()
-    assert len(list((out / "native").glob("*.fmu"))) == len(build.NATIVE_FMUS) == len(build.FMUS)
+    native = {p.stem for p in (out / "native").glob("*.fmu")}
+    assert native == {s.model_identifier for s in build.NATIVE_FMUS}
+    # every FMU of the shipped systems has its twin (the example controllers of the controller slot are Python only)
+    assert {"BearingPedestal", "AmbActuator", "BiasCurrent", "Bearing", "Pedestal"} <= native
     stamp = (out / build.STAMP).stat().st_mtime_ns
     build.ensure_built(out, quiet=True)  # current: nothing rebuilt
     assert (out / build.STAMP).stat().st_mtime_ns == stamp
