@@ -43,10 +43,12 @@ FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 def pytest_generate_tests(metafunc):
     builds = getattr(metafunc.module, "FMU_BUILDS", None)
     if builds and "fmu_build" in metafunc.fixturenames:
-        metafunc.parametrize("fmu_build", builds, scope="session")
+        metafunc.parametrize("fmu_build", builds, scope="module")
 
 
-@pytest.fixture(scope="session")
+# Module scope, not session: a session-scoped fmu_dir would keep the build of the last parametrized module
+# (native) for the modules after it that do not ask for both.
+@pytest.fixture(scope="module")
 def fmu_build() -> str:
     """The build under test where a module does not ask for both: the Python one."""
     return "python"
@@ -76,13 +78,13 @@ def native_fmu_dir(tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def fmu_dir(request, fmu_build) -> Path:
     """The folder of the build under test (see the module docstring)."""
     return request.getfixturevalue(f"{fmu_build}_fmu_dir")
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def fmu_paths(fmu_dir) -> dict[str, Path]:
     from ambex.bearing.build import FMUS
 

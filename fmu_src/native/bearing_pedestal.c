@@ -125,7 +125,7 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
     double h;
     const double h_max = inst->v[V_h_max];
     if (!ambex_substeps(step_size, h_max, &n, &h))
-        return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+07 internal steps "
+        return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+06 internal steps "
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
     if (advance(inst, t, n, h) != fmi2OK) /* the state is left as it was */

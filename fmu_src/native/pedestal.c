@@ -102,7 +102,7 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
     long n;
     double h;
     if (!ambex_substeps(step_size, h_max, &n, &h))
-        return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+07 internal steps "
+        return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+06 internal steps "
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
     if (ambex_advance_pedestal(inst->x, n, h, &d->masses, v[V_F_bx], v[V_F_by]) != 0)

@@ -14,7 +14,7 @@
 /* rad/s per rpm, as ambex_model.parameters.RPM */
 #define AMBEX_RPM (2.0 * AMBEX_PI / 60.0)
 /* Largest number of RK4 steps in one communication step (ambex_model.dynamics.MAX_SUBSTEPS). */
-#define AMBEX_MAX_SUBSTEPS 10000000.0
+#define AMBEX_MAX_SUBSTEPS 1000000.0
 /* Room in the defect table; a model declares at most this many localized defects. */
 #define AMBEX_MAX_DEFECTS 8
 

@@ -56,6 +56,7 @@ class FmuInterface:
     # output name -> the inputs it depends on directly; None: on all of them (FMI's default)
     dependencies: dict[str, set[str] | None] = field(default_factory=dict)
     generation_tool: str = ""
+    version: str | None = None  # the model's version attribute, if it declares one
 
     def variable(self, name: str) -> Variable:
         try:
@@ -117,7 +118,7 @@ def read_interface(fmu_path: Path | str) -> FmuInterface:
         dependencies[unknown.variable.name] = (None if deps is None
                                                else {d.name for d in deps if d.causality == "input"})
     return FmuInterface(path, md.modelName, md.guid, md.coSimulation.modelIdentifier, variables, units,
-                        dependencies, md.generationTool or "")
+                        dependencies, md.generationTool or "", getattr(md, "version", None))
 
 
 def check_fit(system, interfaces: dict[str, FmuInterface], names: list[str] | None = None) -> None:

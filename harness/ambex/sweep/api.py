@@ -70,8 +70,8 @@ def system_key(sim: Simulation) -> tuple[str, dict]:
         digest = hashlib.sha256(comp.fmu_path.read_bytes()).hexdigest()
         desc = sim.describe(comp.name)
         components[comp.name] = {"fmu": str(comp.fmu_path), "sha256": digest, "guid": desc.guid,
-                                 "model_name": desc.model_name, "generation_tool": desc.md.generationTool,
-                                 "model_version": getattr(desc.md, "version", None),
+                                 "model_name": desc.model_name, "generation_tool": desc.generation_tool,
+                                 "model_version": desc.version,
                                  "parameters": dict(comp.parameters)}
     exp = sim.system.experiment
     h.update(json.dumps({"components": {n: {k: v for k, v in c.items() if k not in ("fmu",)}
