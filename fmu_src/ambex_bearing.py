@@ -1,4 +1,4 @@
-"""Bearing.fmu: the shaft (eqs. 18-19) in the ball bearing 61901 with an inner-race dent (eqs. 1-17).
+"""Bearing.fmu: the shaft (eqs. 18-19) in the ball bearing 61901 (or a preset) with localized defects (eqs. 1-17).
 
 The plant of BearingPedestal.fmu cut at the bearing: this FMU takes the pedestal's motion as inputs and
 returns the contact force on the pedestal, so that a pedestal model of the user's own (Pedestal.fmu or,
@@ -16,18 +16,20 @@ from ambex_fmukit import Fmi2Slave
 from ambex_model import dynamics as dyn
 from ambex_model import split as sp
 from ambex_model.catalog import BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_PARAMETERS, bearing_characteristics
-from ambex_model.parameters import PLANT_DEFAULTS as D0, plant_from_named
+from ambex_model.parameters import DEFECT_SLOT_NAMES, PLANT_DEFAULTS as D0, plant_from_named
 
 # The plant parameters this FMU owns; the pedestal's (m_p, K_p, c_p) belong to the Pedestal FMU.
-OWN = ("n_balls", "R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "c_s", "g", "dent_length", "dent_phase",
-       "shaft_speed", "F_u")
+OWN = ("bearing", "n_balls", "R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "c_s", "g", "dent_length",
+       "dent_phase", *DEFECT_SLOT_NAMES, "shaft_speed", "F_u")
 MOTION = ("x_p", "y_p", "v_x_p", "v_y_p")
 
 
 class Bearing(Fmi2Slave):
-    model_description = ("Shaft in the ball bearing 61901 (Xu, Zhou, Jin) with Hertz ball contacts, clearance and "
-                         "an inner-race dent, against a given pedestal motion; eqs. (1)-(19), RK4. Couple it to "
-                         "Pedestal.fmu or a pedestal model of your own.")
+    model_description = ("Shaft in the ball bearing 61901 (Xu, Zhou, Jin; or the preset chosen by `bearing`) with "
+                         "Hertz ball contacts, clearance and localized defects (the inner-race dent and up to three "
+                         "more of any kind in the slots defect1..3), against a given pedestal motion; eqs. (1)-(19), "
+                         "RK4. Couple it to Pedestal.fmu or a pedestal model of your own (the preset's m_p, K_p, "
+                         "c_p are the pedestal's: set them there).")
     internal_state = ("ys", "out")
 
     def __init__(self, **kwargs):

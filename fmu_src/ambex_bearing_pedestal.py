@@ -1,4 +1,4 @@
-"""BearingPedestal.fmu: the 4-DOF bearing-pedestal plant of eqs. (1)-(21) with an inner-race dent.
+"""BearingPedestal.fmu: the 4-DOF bearing-pedestal plant of eqs. (1)-(21) with localized defects.
 
 A thin FMI wrapper: it declares the variables and calls ambex_model, where the equations live.
 """
@@ -13,8 +13,11 @@ NO_AMB = np.zeros(0)
 
 
 class BearingPedestal(Fmi2Slave):
-    model_description = ("Ball bearing 61901 on a pedestal (Xu, Zhou, Jin): shaft and pedestal in x and y, "
-                         "Hertz ball contacts with clearance, inner-race dent; eqs. (1)-(21), RK4.")
+    model_description = ("Ball bearing (61901 of the paper, or the preset chosen by `bearing`) on a pedestal (Xu, Zhou, "
+                         "Jin): shaft and pedestal in x and y, Hertz ball contacts with clearance; eqs. (1)-(21), "
+                         "RK4. Defects: the inner-race dent (dent_length, dent_phase) and up to three more of any "
+                         "kind (inner race, outer race, ball), size and angle in the slots defect1..3_kind, "
+                         "_length, _angle.")
     internal_state = ("y", "out")
 
     def __init__(self, **kwargs):

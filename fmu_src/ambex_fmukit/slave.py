@@ -106,7 +106,8 @@ class AmbexSlave(_PythonFmuSlave):
         for info in infos:
             if names is None or info.name in names:
                 self.parameter(info.name, defaults[info.name], info.description, info.unit, type=info.type,
-                               display_unit=info.display_unit, positive=info.positive, min=info.min)
+                               display_unit=info.display_unit, positive=info.positive, min=info.min,
+                               max=getattr(info, "max", None))
 
     def calculated(self, name, description, unit, getter, **kw):
         return self.declare(name, "Real", "calculatedParameter", description, unit=unit, getter=getter,

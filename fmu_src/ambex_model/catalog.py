@@ -8,9 +8,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .defects import dent_arc, dent_depth
 from .kinematics import fault_frequencies
-from .parameters import BearingGeometry
+from .parameters import N_DEFECT_SLOTS, BearingGeometry, DefectKind, ParameterError, defects_from_named, \
+    named_with_preset
+from .presets import PRESET_NAMES, PRESETS
 
 
 @dataclass(frozen=True)
@@ -22,9 +23,14 @@ class ParameterInfo:
     type: str = "Real"
     positive: bool = False  # > 0, a bound an inclusive minimum cannot say
     min: float | None = None
+    max: float | None = None
 
 
 PLANT_PARAMETERS = (
+    ParameterInfo("bearing", "Bearing preset: " + "; ".join(f"{k} = {v}" for k, v in PRESET_NAMES.items())
+                  + ". The preset supplies " + ", ".join(PRESETS[6205]) + " wherever they are left at their "
+                  "start values (the 61901's); one set to another value overrides the preset", type="Integer",
+                  min=min(PRESETS), max=max(PRESETS)),
     ParameterInfo("n_balls", "Number of balls N (Table 2)", type="Integer", min=3),
     ParameterInfo("R", "Outer race radius R (Table 2)", "m", "mm", positive=True),
     ParameterInfo("r", "Inner race radius r (Table 2)", "m", "mm", positive=True),
@@ -43,6 +49,16 @@ PLANT_PARAMETERS = (
                   min=0.0),
     ParameterInfo("dent_phase", "Angle of the dent's centre at t = 0, measured like the ball angles of eq. (2)",
                   "rad", "deg"),
+    *(info for k in range(1, N_DEFECT_SLOTS + 1) for info in (
+        ParameterInfo(f"defect{k}_kind", f"Kind of defect slot {k}: 0 = inner race (turns with the shaft), "
+                      "1 = outer race (fixed in the pedestal, passed at BPFO), 2 = ball (on ball 1 of eq. (2), "
+                      "meets both races at 2 x BSF, carried round at FTF)", type="Integer", min=0, max=2),
+        ParameterInfo(f"defect{k}_length", f"Length l of defect slot {k}, depth by eq. (9), arc by eq. (10) on "
+                      "the radius of the surface it is on (r, R or d_b/2); 0 = slot unused", "m", "mm", min=0.0),
+        ParameterInfo(f"defect{k}_angle", f"Angle of defect slot {k} [measured like the ball angles of eq. (2), "
+                      "x horizontal, y up]: outer race: the dent's centre, -pi/2 = 6 o'clock (bottom, centre of "
+                      "the load zone), pi/2 = 12 o'clock; inner race: its centre at t = 0; ball: the dent's spin "
+                      "angle on the ball at t = 0, 0 = facing the outer race", "rad", "deg"))),
     ParameterInfo("shaft_speed", "Shaft speed omega_s", "rpm", min=0.0),
     ParameterInfo("F_u", "Unbalance force amplitude F_u, eqs. (18)-(19) (no value in the paper)", "N"),
 )
@@ -65,19 +81,28 @@ BEARING_CHARACTERISTICS = (
     ("f_BPFO", "Ball pass frequency, outer race", "Hz", None),
     ("f_BSF", "Ball spin frequency", "Hz", None),
     ("f_FTF", "Fundamental train (cage) frequency", "Hz", None),
+    ("f_2BSF", "Ball defect impact rate 2 x BSF (both races once per ball revolution)", "Hz", None),
     ("dent_depth", "Largest clearance increment d of the dent, eq. (9)", "m", "um"),
     ("dent_arc", "Central angle phi of the dent, eq. (10)", "rad", "deg"),
 )
 
 
 def bearing_characteristics(v: dict) -> dict[str, float]:
-    """The BEARING_CHARACTERISTICS for FMU-named values `v`; NaN where the values admit none (no checks here)."""
-    geometry = BearingGeometry(int(v["n_balls"]), v["R"], v["r"], v["d_b"], v["D"], v["alpha"])
-    f = fault_frequencies(geometry, v["shaft_speed"] / 60.0)
-    length = v["dent_length"]
-    if 0 <= length < v["d_b"] and length < 2.0 * v["r"]:
-        depth, arc = dent_depth(0.5 * v["d_b"], length), dent_arc(v["r"], length)
-    else:
-        depth = arc = math.nan
-    return {"f_r": f.shaft_hz, "f_BPFI": f.bpfi_hz, "f_BPFO": f.bpfo_hz, "f_BSF": f.bsf_hz, "f_FTF": f.ftf_hz,
-            "dent_depth": depth, "dent_arc": arc}
+    """The BEARING_CHARACTERISTICS for FMU-named values `v` (preset applied); NaN where the values admit none."""
+    nan = {name: math.nan for name, *_ in BEARING_CHARACTERISTICS}
+    try:
+        v = named_with_preset(v)
+        geometry = BearingGeometry(int(v["n_balls"]), v["R"], v["r"], v["d_b"], v["D"], v["alpha"])
+        f = fault_frequencies(geometry, v["shaft_speed"] / 60.0)
+    except (ParameterError, ValueError, ZeroDivisionError):
+        return nan
+    out = {**nan, "f_r": f.shaft_hz, "f_BPFI": f.bpfi_hz, "f_BPFO": f.bpfo_hz, "f_BSF": f.bsf_hz, "f_FTF": f.ftf_hz,
+           "f_2BSF": f.ball_pass_hz}
+    try:
+        dents = [d for d in defects_from_named({**v, **{f"defect{k}_length": 0.0 for k in range(1, N_DEFECT_SLOTS + 1)}},
+                                                   geometry)
+                 if d.kind == DefectKind.INNER_RACE]
+    except (ParameterError, ValueError):
+        return out
+    out["dent_depth"], out["dent_arc"] = (dents[0].depth_m, dents[0].arc_rad) if dents else (0.0, 0.0)
+    return out

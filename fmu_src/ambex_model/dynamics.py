@@ -15,16 +15,17 @@ from ._jit import jit
 from .amb import amb_forces
 from .contact import hertz_force
 from .defects import clearance_increment, wrap_angle
-from .kinematics import cage_speed
+from .kinematics import ball_spin_speed, cage_speed
 from .parameters import AmbParameters, ParameterError, PlantParameters
 
 N_STATES = 8
 
 # Layout of the packed plant vector.
-P_N_BALLS, P_K_B, P_R0, P_MS, P_CS, P_MP, P_KP, P_CP, P_G, P_OMEGA_S, P_OMEGA_C, P_FU = range(12)
-P_SIZE = 12
-# Layout of a packed defect row.
+P_N_BALLS, P_K_B, P_R0, P_MS, P_CS, P_MP, P_KP, P_CP, P_G, P_OMEGA_S, P_OMEGA_C, P_FU, P_OMEGA_B = range(13)
+P_SIZE = 13
+# Layout of a packed defect row; D_KIND holds the DefectKind value.
 D_KIND, D_PHASE, D_ARC, D_DEPTH = range(4)
+KIND_INNER, KIND_OUTER, KIND_BALL = 0.0, 1.0, 2.0
 # Layout of the packed AMB vector: gap, area, windings, beta, mu_0, i1, i2.
 A_S, A_AREA, A_WINDINGS, A_BETA, A_MU0, A_I1, A_I2 = range(7)
 A_SIZE = 7
@@ -49,6 +50,7 @@ def pack_plant(p: PlantParameters) -> tuple[np.ndarray, np.ndarray]:
     vec[P_OMEGA_S] = p.shaft_speed_rad_s
     vec[P_OMEGA_C] = cage_speed(p.shaft_speed_rad_s, g.inner_race_radius_m, g.outer_race_radius_m)
     vec[P_FU] = p.unbalance_force_n
+    vec[P_OMEGA_B] = ball_spin_speed(vec[P_OMEGA_C], g.outer_race_radius_m, g.ball_diameter_m)
     defects = np.zeros((len(p.defects), 4))
     for k, d in enumerate(p.defects):
         defects[k] = (int(d.kind), d.phase_rad, d.arc_rad, d.depth_m)
@@ -70,8 +72,14 @@ def ball_offsets(n_balls: int) -> np.ndarray:
 def contact_forces(t, dx, dy, p, defects, balls, extra):
     """(F_bx, F_by) [N] on the pedestal from all balls at time t, eqs. (2), (11)-(17).
 
+    Each defect adds its clearance increment (eq. 11) to the balls it is under:
+    - inner race: the dent's centre turns with the shaft, phase + omega_s t (eq. 11 as in the paper);
+    - outer race: the dent's centre stays at `phase` (the race is fixed), so every ball passes it (BPFO);
+    - ball: the dent is on ball 1 at spin angle phase + omega_b t in the cage frame (0 = facing the outer
+      race); it opens that ball's clearance when it faces the outer race (spin angle 0) and the inner race
+      (spin angle pi), both by the half sine of eq. (11) over the arc it subtends on the ball (2 x BSF).
     The ball angle theta_i = omega_c t + offset_i is rotated from one sin/cos of omega_c t rather than
-    evaluated ball by ball, and each dent's position relative to the cage is wrapped once rather than
+    evaluated ball by ball, and each race dent's position relative to the cage is wrapped once rather than
     once per ball: the same numbers to rounding, several times cheaper. `extra` is scratch space of
     one float per ball for the clearance increments.
     """
@@ -82,8 +90,16 @@ def contact_forces(t, dx, dy, p, defects, balls, extra):
     for i in range(n_balls):
         extra[i] = 0.0
     for k in range(defects.shape[0]):
+        kind = defects[k, D_KIND]
+        if kind == KIND_BALL:
+            spin = defects[k, D_PHASE] + p[P_OMEGA_B] * t
+            inc = max(clearance_increment(wrap_angle(spin), defects[k, D_DEPTH], defects[k, D_ARC]),
+                      clearance_increment(wrap_angle(spin - math.pi), defects[k, D_DEPTH], defects[k, D_ARC]))
+            if inc > extra[0]:
+                extra[0] = inc
+            continue
         centre = defects[k, D_PHASE]
-        if defects[k, D_KIND] == 0.0:  # inner race: the dent turns with the shaft
+        if kind == KIND_INNER:  # the dent turns with the shaft
             centre += p[P_OMEGA_S] * t
         offset0 = wrap_angle(omega_c_t - centre)
         for i in range(n_balls):

@@ -1,4 +1,8 @@
-"""Bearing kinematics: cage speed (eq. 3), ball angles (eq. 2) and the characteristic fault frequencies."""
+"""Bearing kinematics: cage speed (eq. 3), ball angles (eq. 2), ball spin and the characteristic fault frequencies.
+
+The one implementation of the fault frequencies in ambex: the FMUs' calculated parameters and the signal
+analysis (ambex.diagnosis) both use `fault_frequencies`. Pure Python and numpy, no FMI, no numba.
+"""
 from __future__ import annotations
 
 import math
@@ -12,6 +16,15 @@ from .parameters import BearingGeometry
 def cage_speed(shaft_speed_rad_s: float, inner_race_radius_m: float, outer_race_radius_m: float) -> float:
     """Cage angular speed omega_c = omega_s r / (R + r) [rad/s], eq. (3) (no slip, outer race fixed)."""
     return shaft_speed_rad_s * inner_race_radius_m / (outer_race_radius_m + inner_race_radius_m)
+
+
+def ball_spin_speed(cage_speed_rad_s: float, outer_race_radius_m: float, ball_diameter_m: float) -> float:
+    """Spin omega_b = omega_c R / r_b of a ball about its own axis, relative to the cage [rad/s].
+
+    Rolling without slip on the stationary outer race (its contact point moves at omega_c R relative to the
+    cage). With R = (D + d_b)/2 and eq. (3) this is 2 pi BSF of `fault_frequencies`.
+    """
+    return cage_speed_rad_s * outer_race_radius_m / (0.5 * ball_diameter_m)
 
 
 def ball_angles(t_s, cage_speed_rad_s: float, n_balls: int) -> np.ndarray:
@@ -34,9 +47,21 @@ class FaultFrequencies:
     bsf_hz: float
     ftf_hz: float
 
+    @property
+    def ball_pass_hz(self) -> float:
+        """2 BSF [Hz]: a ball defect meets the outer and the inner race once each per spin revolution."""
+        return 2.0 * self.bsf_hz
+
+    def orders(self) -> dict[str, float]:
+        """The frequencies as multiples of the shaft frequency (keys bpfi, bpfo, bsf, ftf)."""
+        return {k: getattr(self, f"{k}_hz") / self.shaft_hz for k in ("bpfi", "bpfo", "bsf", "ftf")}
+
 
 def fault_frequencies(geometry: BearingGeometry, shaft_hz: float) -> FaultFrequencies:
-    """BPFI by eq. (27); BPFO, BSF (ball spin, one impact per revolution) and FTF by the standard formulas.
+    """BPFI by eq. (27); BPFO, BSF (ball spin, one revolution of the ball) and FTF by the standard formulas.
+
+    `geometry` needs n_balls, ball_diameter_m, pitch_diameter_m and contact_angle_rad. A ball defect
+    strikes at 2 BSF (`FaultFrequencies.ball_pass_hz`); the CWRU data center's table calls that rate "BSF".
 
     BPFI = N f_s (1 + d_b/D cos alpha) / 2, BPFO = N f_s (1 - d_b/D cos alpha) / 2,
     BSF = D f_s (1 - (d_b/D cos alpha)^2) / (2 d_b), FTF = f_s (1 - d_b/D cos alpha) / 2.

@@ -53,7 +53,15 @@ PLANT_DEFAULTS: dict[str, float | int] = {
     "n_balls": 10, "R": 10.59e-3, "r": 7.41e-3, "d_b": 3.18e-3, "D": 18e-3, "alpha": 0.0,
     "K_b": 2.14e9, "r_0": 3e-6, "m_s": 1.2, "c_s": 200.0, "m_p": 2.0, "K_p": 1.5e7, "c_p": 3000.0,
     "g": STANDARD_GRAVITY, "dent_length": 0.2e-3, "dent_phase": 0.0, "shaft_speed": 1800.0, "F_u": 0.0,
+    "bearing": 61901,
 }
+# Further defects besides the inner-race dent (dent_length, dent_phase): a fixed number of slots, each a
+# kind (DefectKind), a length l [m] (0 = slot unused) and an angle [rad]; see `defects_from_named`.
+N_DEFECT_SLOTS = 3
+DEFECT_SLOT_NAMES = tuple(f"defect{k}_{what}" for k in range(1, N_DEFECT_SLOTS + 1)
+                          for what in ("kind", "length", "angle"))
+for _k in range(1, N_DEFECT_SLOTS + 1):
+    PLANT_DEFAULTS.update({f"defect{_k}_kind": 1, f"defect{_k}_length": 0.0, f"defect{_k}_angle": -0.5 * math.pi})
 AMB_DEFAULTS: dict[str, float | int] = {
     "s": 0.28e-3, "A": 2.0e-4, "n_a": 240, "beta": math.radians(22.5), "mu_0": MU_0,
 }
@@ -65,13 +73,17 @@ class DefectKind(IntEnum):
 
     INNER_RACE = 0  # turns with the shaft (eq. 11)
     OUTER_RACE = 1  # fixed in the pedestal
+    BALL = 2  # on one ball, spinning with it and carried round by the cage
 
 
 @dataclass(frozen=True)
 class Defect:
     """A localized dent: a half-sine clearance bump of depth `depth_m` over the arc `arc_rad` (eqs. 9-13).
 
-    `phase_rad` is the angle of the dent's centre at t = 0, measured like the ball angles of eq. (2).
+    For a race defect `phase_rad` is the angle of the dent's centre at t = 0, measured like the ball angles
+    of eq. (2) (x horizontal, y up: -pi/2 is 6 o'clock, the bottom of the outer race). For a ball defect on
+    ball 1 of eq. (2), `arc_rad` is measured on the ball and `phase_rad` is the dent's angle on the ball at
+    t = 0 from the outward radial direction (0: the dent faces the outer race).
     """
 
     kind: DefectKind
@@ -142,9 +154,10 @@ class PlantParameters:
         for k, d in enumerate(self.defects):
             require(isinstance(d.kind, DefectKind), f"defect[{k}].kind", d.kind, "a DefectKind")
             require_non_negative(f"defect[{k}].depth", d.depth_m, "m")
-            require(_finite(d.arc_rad) and 0 <= d.arc_rad < 2 * math.pi / self.geometry.n_balls,
-                    f"defect[{k}].arc", d.arc_rad, f"0 <= arc < 2 pi / N = {2 * math.pi / self.geometry.n_balls:.6g} rad",
-                    "a dent wider than the ball spacing is not a localized defect")
+            widest = math.pi if d.kind == DefectKind.BALL else 2 * math.pi / self.geometry.n_balls
+            require(_finite(d.arc_rad) and 0 <= d.arc_rad < widest, f"defect[{k}].arc", d.arc_rad,
+                    f"0 <= arc < {widest:.6g} rad", "a dent wider than the ball spacing (on a race) or than half "
+                    "the ball is not a localized defect")
             require_finite(f"defect[{k}].phase", d.phase_rad)
 
 
@@ -167,28 +180,65 @@ class AmbParameters:
         require_positive("mu_0", self.permeability, "H/m")
 
 
-def plant_from_named(values: dict) -> PlantParameters:
-    """PlantParameters from the FMU's parameter names (missing ones take PLANT_DEFAULTS), checked.
+def _defect(kind: DefectKind, length_m: float, angle_rad: float, geometry: BearingGeometry, name: str) -> Defect:
+    """A dent of length l: depth d by eq. (9) and arc phi by eq. (10) on the surface it sits on.
 
-    A positive `dent_length` l becomes one inner-race dent of depth d (eq. 9) and arc phi (eq. 10)
-    centred at `dent_phase` at t = 0.
+    Eq. (9) is the ball sagging into the dent, d = r_b - sqrt(r_b^2 - (l/2)^2); the paper neglects the
+    race's own curvature over the dent next to the ball's, and so does every kind here, a ball dent
+    included (the race then bridges the dent's chord). Eq. (10), phi = 2 asin(l / 2 rho), is taken with
+    the radius rho of the surface the dent is on: r (inner race), R (outer race) or r_b (ball).
     """
     from .defects import dent_arc, dent_depth
 
-    v = {**PLANT_DEFAULTS, **values}
+    r_b = 0.5 * geometry.ball_diameter_m
+    radius = {DefectKind.INNER_RACE: geometry.inner_race_radius_m, DefectKind.OUTER_RACE: geometry.outer_race_radius_m,
+              DefectKind.BALL: r_b}[kind]
+    require(_finite(length_m) and 0 <= length_m < geometry.ball_diameter_m, f"{name}_length" if name else "dent_length",
+            length_m, f"0 <= {name + '_length' if name else 'dent_length'} < d_b = {geometry.ball_diameter_m!r} m",
+            "a dent longer than the ball diameter has no bottom the ball can reach, eq. (9)")
+    require(length_m < 2 * radius, f"{name}_length" if name else "dent_length", length_m,
+            f"< 2 x {radius!r} m", "eq. (10)")
+    require_finite(f"{name}_angle" if name else "dent_phase", angle_rad)
+    return Defect(kind, dent_depth(r_b, length_m), dent_arc(radius, length_m), angle_rad)
+
+
+def defects_from_named(v: dict, geometry: BearingGeometry) -> tuple[Defect, ...]:
+    """The defects the named values describe: the inner-race dent (dent_length, dent_phase), then every
+    defect slot k with defect<k>_length > 0 (kind defect<k>_kind, angle defect<k>_angle)."""
+    defects = []
+    length = v["dent_length"]
+    dent = _defect(DefectKind.INNER_RACE, length, v["dent_phase"], geometry, "")
+    if length > 0:
+        defects.append(dent)
+    for k in range(1, N_DEFECT_SLOTS + 1):
+        name = f"defect{k}"
+        kind = v[f"{name}_kind"]
+        require(kind in tuple(int(x) for x in DefectKind), f"{name}_kind", kind,
+                "0 (inner race), 1 (outer race) or 2 (ball)")
+        d = _defect(DefectKind(int(kind)), v[f"{name}_length"], v[f"{name}_angle"], geometry, name)
+        if v[f"{name}_length"] > 0:
+            defects.append(d)
+    return tuple(defects)
+
+
+def named_with_preset(values: dict) -> dict:
+    """The FMU-named values with the bearing preset applied (see presets.with_preset), missing ones defaulted."""
+    from .presets import with_preset
+
+    return with_preset({**PLANT_DEFAULTS, **values})
+
+
+def plant_from_named(values: dict) -> PlantParameters:
+    """PlantParameters from the FMU's parameter names (missing ones take PLANT_DEFAULTS), checked.
+
+    The `bearing` preset supplies the values of the parameters it defines that are left at their start
+    values. A positive `dent_length` l becomes one inner-race dent of depth d (eq. 9) and arc phi (eq. 10)
+    centred at `dent_phase` at t = 0; each used defect slot adds one more defect (`defects_from_named`).
+    """
+    v = named_with_preset(values)
     geometry = BearingGeometry(int(v["n_balls"]), v["R"], v["r"], v["d_b"], v["D"], v["alpha"])
     geometry.check()
-    length = v["dent_length"]
-    require(_finite(length) and 0 <= length < geometry.ball_diameter_m, "dent_length", length,
-            f"0 <= dent_length < d_b = {geometry.ball_diameter_m!r} m",
-            "a dent longer than the ball diameter has no bottom the ball can reach, eq. (9)")
-    require(length < 2 * geometry.inner_race_radius_m, "dent_length", length,
-            f"< 2 r = {2 * geometry.inner_race_radius_m!r} m", "eq. (10)")
-    require_finite("dent_phase", v["dent_phase"])
-    defects = ()
-    if length > 0:
-        defects = (Defect(DefectKind.INNER_RACE, dent_depth(0.5 * geometry.ball_diameter_m, length),
-                          dent_arc(geometry.inner_race_radius_m, length), v["dent_phase"]),)
+    defects = defects_from_named(v, geometry)
     require(_finite(v["shaft_speed"]) and v["shaft_speed"] >= 0, "shaft_speed", v["shaft_speed"], ">= 0 rpm")
     plant = PlantParameters(geometry, v["K_b"], v["r_0"], v["m_s"], v["c_s"], v["m_p"], v["K_p"], v["c_p"], v["g"],
                             v["shaft_speed"] * RPM, v["F_u"], defects)
