@@ -40,7 +40,7 @@ def write_csv(path: Path, duration=0.6, sidecar=True, seed=0) -> Path:
     x = np.zeros(n)
     tt = np.arange(int(0.012 * FS)) / FS
     burst = np.exp(-tt / 1.5e-3) * np.sin(2 * np.pi * 3000.0 * tt)
-    for t0 in np.arange(0.0, duration, 1.0 / ff.bpfi):
+    for t0 in np.arange(0.0, duration, 1.0 / ff.bpfi_hz):
         i = int(round(t0 * FS))
         seg = (1 + 0.5 * np.cos(2 * np.pi * FR * t0)) * burst[: n - i]
         x[i : i + seg.size] += seg

@@ -12,7 +12,7 @@ import pytest
 from ambex.diagnosis import (
     BEARINGS,
     DEFAULT_THRESHOLD_DB,
-    BearingGeometry,
+    geometry_from_pitch,
     diagnose,
     envelope_spectrum,
     fault_frequencies,
@@ -42,12 +42,12 @@ def cwru_file(name: str) -> Path:
 def test_bpfi_61901_at_1800_rpm():
     ff = fault_frequencies(BEARINGS["61901"], 1800 / 60)
     # 10/2 * 30 Hz * (1 + 3.18/18) = 176.5 Hz
-    assert abs(ff.bpfi - 176.5) < 0.05
+    assert abs(ff.bpfi_hz - 176.5) < 0.05
     r = 3.18 / 18
-    assert ff.bpfo == pytest.approx(150 * (1 - r), rel=1e-12)
-    assert ff.ftf == pytest.approx(15 * (1 - r), rel=1e-12)
-    assert ff.bsf == pytest.approx(18 / (2 * 3.18) * 30 * (1 - r * r), rel=1e-12)
-    assert ff.bsf2 == pytest.approx(2 * ff.bsf)
+    assert ff.bpfo_hz == pytest.approx(150 * (1 - r), rel=1e-12)
+    assert ff.ftf_hz == pytest.approx(15 * (1 - r), rel=1e-12)
+    assert ff.bsf_hz == pytest.approx(18 / (2 * 3.18) * 30 * (1 - r * r), rel=1e-12)
+    assert ff.ball_pass_hz == pytest.approx(2 * ff.bsf_hz)
 
 
 def test_6205_orders_match_cwru_table():
@@ -57,13 +57,13 @@ def test_6205_orders_match_cwru_table():
         assert o[key] == pytest.approx(ref, rel=1e-3), key
     # The CWRU table's "BSF" 4.7135 is the ball-defect rate D/d (1 - r^2) = 2 x the spin
     # frequency D/(2d) (1 - r^2) that fault_frequencies() calls bsf.
-    assert ff.bsf2 == pytest.approx(4.7135, rel=1e-3)
-    assert ff.bsf == pytest.approx(4.7135 / 2, rel=1e-3)
+    assert ff.ball_pass_hz == pytest.approx(4.7135, rel=1e-3)
+    assert ff.bsf_hz == pytest.approx(4.7135 / 2, rel=1e-3)
 
 
 def test_geometry_validation():
     with pytest.raises(ValueError):
-        BearingGeometry(9, 0.05, 0.04)
+        geometry_from_pitch(9, 0.05, 0.04)
 
 
 # ---------------------------------------------------------------- envelope scaling
@@ -137,7 +137,7 @@ PAPER_FR = 30.0
 @pytest.mark.parametrize("duration", [0.6, 1.2])
 def test_synthetic_inner_race(duration):
     ff = fault_frequencies(BEARINGS["61901"], PAPER_FR)
-    x = burst_train(PAPER_FS, duration, ff.bpfi, shaft_hz=PAPER_FR, mod=0.5)
+    x = burst_train(PAPER_FS, duration, ff.bpfi_hz, shaft_hz=PAPER_FR, mod=0.5)
     d = diagnose(x, PAPER_FS, PAPER_FR, "61901")
     df = d.resolution_hz
     assert df == pytest.approx(1 / duration)
@@ -159,19 +159,19 @@ def test_synthetic_inner_race(duration):
 
 def test_synthetic_outer_race():
     ff = fault_frequencies(BEARINGS["61901"], PAPER_FR)
-    x = burst_train(PAPER_FS, 1.2, ff.bpfo)
+    x = burst_train(PAPER_FS, 1.2, ff.bpfo_hz)
     d = diagnose(x, PAPER_FS, PAPER_FR, "61901")
     assert d.classification == "outer race"
-    assert abs(d.line("outer race", "1xBPFO").found_hz - ff.bpfo) <= d.resolution_hz
+    assert abs(d.line("outer race", "1xBPFO").found_hz - ff.bpfo_hz) <= d.resolution_hz
 
 
 def test_synthetic_outer_race_cwru_like():
     fr = 1796 / 60
     ff = fault_frequencies(BEARINGS["6205-2RS"], fr)
-    x = burst_train(12_000.0, 4.0, ff.bpfo, fc=3500.0, noise=0.5, seed=3)
+    x = burst_train(12_000.0, 4.0, ff.bpfo_hz, fc=3500.0, noise=0.5, seed=3)
     d = diagnose(x, 12_000.0, fr, "6205-2RS")
     assert d.classification == "outer race"
-    assert abs(d.line("outer race", "2xBPFO").found_hz - 2 * ff.bpfo) <= 2 * d.resolution_hz
+    assert abs(d.line("outer race", "2xBPFO").found_hz - 2 * ff.bpfo_hz) <= 2 * d.resolution_hz
 
 
 @pytest.mark.parametrize("fs, duration, bearing", [(20_000.0, 0.6, "61901"), (12_000.0, 10.0, "6205-2RS")])
@@ -185,7 +185,7 @@ def test_white_noise_is_none(fs, duration, bearing):
 
 def test_select_band_finds_resonance():
     ff = fault_frequencies(BEARINGS["61901"], PAPER_FR)
-    x = burst_train(PAPER_FS, 0.6, ff.bpfo, fc=6000.0, noise=0.3)
+    x = burst_train(PAPER_FS, 0.6, ff.bpfo_hz, fc=6000.0, noise=0.3)
     band, table = select_band(x, PAPER_FS, min_bandwidth_hz=1500.0)
     assert band[0] < 6000.0 < band[1]
     assert len(table) > 3
@@ -220,7 +220,7 @@ def test_cwru_106_inner_race():
     assert d.classification == "inner race"
     ff = d.frequencies
     l1 = d.line("inner race", "1xBPFI")
-    assert abs(l1.found_hz - ff.bpfi) <= slip_tolerance(d, ff.bpfi)
+    assert abs(l1.found_hz - ff.bpfi_hz) <= slip_tolerance(d, ff.bpfi_hz)
     assert abs(d.line("inner race", "2xBPFI").found_hz - 2 * l1.found_hz) <= 2 * d.resolution_hz
     for label in ("1xBPFI-fr", "1xBPFI+fr"):
         assert d.line("inner race", label).snr_db > DEFAULT_THRESHOLD_DB
@@ -233,7 +233,7 @@ def test_cwru_130_outer_race():
     assert d.classification == "outer race"
     ff = d.frequencies
     l1 = d.line("outer race", "1xBPFO")
-    assert abs(l1.found_hz - ff.bpfo) <= slip_tolerance(d, ff.bpfo)
+    assert abs(l1.found_hz - ff.bpfo_hz) <= slip_tolerance(d, ff.bpfo_hz)
     assert d.indicators["outer race"] > d.indicators["inner race"] + 10
 
 

@@ -52,9 +52,14 @@ def test_the_engine_imports_nothing_about_bearings():
 
 
 def test_the_signal_analysis_knows_neither_fmi_nor_the_engine():
+    # The bearing kinematics are shared with the FMUs: ambex_model.kinematics (a pure module) is the one
+    # implementation, so the analysis may import it, and nothing else of the FMU side.
+    allowed = ("ambex_model.kinematics",)
     forbidden = ("ambex.engine", "ambex.bearing", "fmpy", "pythonfmu", "ambex_model", "ambex_fmukit")
     names = _imports(HARNESS / "diagnosis.py")
+    names = {n for n in names if not any(n == a or n.startswith(a + ".") for a in allowed)}
     assert not [n for n in names if any(n == f or n.startswith(f + ".") for f in forbidden)]
+    assert "ambex_model.kinematics" in _imports(HARNESS / "diagnosis.py")
 
 
 def test_a_rule_violation_would_be_seen(tmp_path):

@@ -137,8 +137,8 @@ def test_noise_free_healthy_bearing_shows_varying_compliance_not_a_dent(healthy)
     d = healthy["noise_free"]
     assert d.indicators["inner race"] < d.threshold_db
     ln = d.line("outer race", "1xBPFO")
-    assert abs(ln.found_hz - d.frequencies.bpfo) <= d.resolution_hz
-    assert d.frequencies.bpfo == pytest.approx(123.5, abs=1e-9)
+    assert abs(ln.found_hz - d.frequencies.bpfo_hz) <= d.resolution_hz
+    assert d.frequencies.bpfo_hz == pytest.approx(123.5, abs=1e-9)
 
 
 # ----------------------------------------------------------------------------------------- files

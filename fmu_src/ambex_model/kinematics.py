@@ -12,6 +12,29 @@ import numpy as np
 
 from .parameters import BearingGeometry
 
+INCH = 0.0254  # m
+
+
+def geometry_from_pitch(n_balls: int, ball_diameter_m: float, pitch_diameter_m: float,
+                        contact_angle_rad: float = 0.0) -> BearingGeometry:
+    """The geometry of a bearing given as a catalogue does (N, d_b, D, alpha), checked.
+
+    The race radii at the ball contacts follow as R = (D + d_b)/2 and r = (D - d_b)/2 (Table 2 satisfies both).
+    """
+    g = BearingGeometry(int(n_balls), 0.5 * (pitch_diameter_m + ball_diameter_m),
+                        0.5 * (pitch_diameter_m - ball_diameter_m), ball_diameter_m, pitch_diameter_m,
+                        contact_angle_rad)
+    g.check()
+    return g
+
+
+#: The bearings ambex knows by designation: 61901, the paper's (Table 2), and 6205, the SKF 6205-2RS JEM at
+#: the drive end of the CWRU test rig (9 balls of 0.3126 in on a 1.537 in pitch circle, contact angle 0).
+BEARING_GEOMETRIES: dict[int, BearingGeometry] = {
+    61901: BearingGeometry(),
+    6205: geometry_from_pitch(9, 0.3126 * INCH, 1.537 * INCH, 0.0),
+}
+
 
 def cage_speed(shaft_speed_rad_s: float, inner_race_radius_m: float, outer_race_radius_m: float) -> float:
     """Cage angular speed omega_c = omega_s r / (R + r) [rad/s], eq. (3) (no slip, outer race fixed)."""

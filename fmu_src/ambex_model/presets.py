@@ -14,9 +14,8 @@ pedestal has).
 from __future__ import annotations
 
 from .contact import ball_contact_stiffness
+from .kinematics import BEARING_GEOMETRIES
 from .parameters import PLANT_DEFAULTS, ParameterError
-
-INCH = 0.0254  # m
 STEEL_YOUNGS_MODULUS = 208e9  # Pa
 STEEL_POISSON_RATIO = 0.3
 GROOVE_CONFORMITY = 0.52
@@ -25,8 +24,8 @@ _61901_NAMES = ("n_balls", "R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "
 
 
 def _6205() -> dict[str, float | int]:
-    d_b, pitch = 0.3126 * INCH, 1.537 * INCH
-    outer, inner = 0.5 * (pitch + d_b), 0.5 * (pitch - d_b)  # race radii at the ball contacts
+    g = BEARING_GEOMETRIES[6205]
+    d_b, pitch, outer, inner = g.ball_diameter_m, g.pitch_diameter_m, g.outer_race_radius_m, g.inner_race_radius_m
     k_b = ball_contact_stiffness(d_b, inner, outer, GROOVE_CONFORMITY, GROOVE_CONFORMITY, STEEL_YOUNGS_MODULUS,
                                  STEEL_POISSON_RATIO)
     return {"n_balls": 9, "R": outer, "r": inner, "d_b": d_b, "D": pitch, "alpha": 0.0, "K_b": k_b, "r_0": 5e-6,

@@ -47,11 +47,14 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
+from ambex_model.kinematics import (BEARING_GEOMETRIES, INCH, BearingGeometry, FaultFrequencies, fault_frequencies,
+                                    geometry_from_pitch)
 from scipy import signal as _sig
 
 __all__ = [
     "BearingGeometry",
     "FaultFrequencies",
+    "geometry_from_pitch",
     "BEARINGS",
     "fault_frequencies",
     "bandpass",
@@ -67,114 +70,28 @@ __all__ = [
     "classify",
     "diagnose",
     "load_cwru_mat",
+    "cepstral_prewhiten",
+    "estimate_shaft_speed",
+    "SpeedEstimate",
+    "diagnose_record",
+    "RecordDiagnosis",
     "CANDIDATES",
 ]
-
-INCH = 0.0254  # m
 
 #: Fault classes a diagnosis can return (besides "none").
 CANDIDATES = ("inner race", "outer race", "ball")
 
 
 # --------------------------------------------------------------------------
-# Geometry and kinematic fault frequencies
+# Geometry and kinematic fault frequencies: ambex_model.kinematics, the one
+# implementation the FMUs use too (a pure module: no FMI, no numba).
 # --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class BearingGeometry:
-    """Rolling-element bearing geometry.
-
-    Parameters
-    ----------
-    n_balls : int
-        Number of rolling elements N.
-    ball_diameter_m : float
-        Ball diameter d in m.
-    pitch_diameter_m : float
-        Pitch (cage) diameter D in m.
-    contact_angle_rad : float
-        Contact angle a in rad (0 for a deep-groove ball bearing under
-        radial load).
-    """
-
-    n_balls: int
-    ball_diameter_m: float
-    pitch_diameter_m: float
-    contact_angle_rad: float = 0.0
-
-    def __post_init__(self):
-        if self.n_balls < 1:
-            raise ValueError("n_balls must be >= 1")
-        if not (0 < self.ball_diameter_m < self.pitch_diameter_m):
-            raise ValueError("need 0 < ball_diameter_m < pitch_diameter_m")
-
-    @property
-    def ratio(self) -> float:
-        """d/D cos(a), dimensionless."""
-        return self.ball_diameter_m / self.pitch_diameter_m * math.cos(self.contact_angle_rad)
-
-
-@dataclass(frozen=True)
-class FaultFrequencies:
-    """Kinematic bearing frequencies in Hz (see module docstring).
-
-    ``bsf`` is the ball spin frequency; the ball-defect impact rate is
-    ``2 * bsf`` (property :attr:`bsf2`).
-    """
-
-    shaft_hz: float
-    ftf: float
-    bpfo: float
-    bpfi: float
-    bsf: float
-
-    @property
-    def bsf2(self) -> float:
-        """2*BSF in Hz, the rate at which a ball defect hits the races."""
-        return 2.0 * self.bsf
-
-    def orders(self) -> dict[str, float]:
-        """The frequencies as multiples of the shaft frequency."""
-        return {k: getattr(self, k) / self.shaft_hz for k in ("ftf", "bpfo", "bpfi", "bsf")}
-
-
-def fault_frequencies(geometry: BearingGeometry, shaft_hz: float) -> FaultFrequencies:
-    """Kinematic fault frequencies of a bearing with stationary outer race.
-
-    Parameters
-    ----------
-    geometry : BearingGeometry
-    shaft_hz : float
-        Shaft (inner-race) rotation frequency f_r in Hz.
-
-    Returns
-    -------
-    FaultFrequencies
-        FTF, BPFO, BPFI and BSF (ball spin) in Hz.
-
-    Examples
-    --------
-    >>> ff = fault_frequencies(BEARINGS["61901"], 30.0)
-    >>> round(ff.bpfi, 1)
-    176.5
-    """
-    g = geometry
-    r = g.ratio
-    n = g.n_balls
-    fr = float(shaft_hz)
-    return FaultFrequencies(
-        shaft_hz=fr,
-        ftf=0.5 * fr * (1.0 - r),
-        bpfo=0.5 * n * fr * (1.0 - r),
-        bpfi=0.5 * n * fr * (1.0 + r),
-        bsf=g.pitch_diameter_m / (2.0 * g.ball_diameter_m) * fr * (1.0 - r * r),
-    )
-
-
-#: Bearing presets.  "61901": the paper's bearing (10 balls, 3.18 mm balls,
-#: 18 mm pitch diameter).  "6205-2RS": SKF 6205-2RS JEM at the CWRU drive end.
+#: Bearing presets by name.  "61901": the paper's bearing (10 balls, 3.18 mm
+#: balls, 18 mm pitch diameter).  "6205-2RS" (or "6205"): SKF 6205-2RS JEM at
+#: the CWRU drive end.
 BEARINGS: dict[str, BearingGeometry] = {
-    "61901": BearingGeometry(10, 3.18e-3, 18.0e-3, 0.0),
-    "6205-2RS": BearingGeometry(9, 0.3126 * INCH, 1.537 * INCH, 0.0),
+    "61901": BEARING_GEOMETRIES[61901],
+    "6205-2RS": BEARING_GEOMETRIES[6205],
 }
 BEARINGS["6205"] = BEARINGS["6205-2RS"]
 
@@ -513,8 +430,9 @@ class Diagnosis:
         def f(v):
             return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
 
-        ff = asdict(self.frequencies)
-        ff["bsf2"] = self.frequencies.bsf2
+        q = self.frequencies
+        ff = {"shaft_hz": q.shaft_hz, "ftf": q.ftf_hz, "bpfo": q.bpfo_hz, "bpfi": q.bpfi_hz, "bsf": q.bsf_hz,
+              "bsf2": q.ball_pass_hz}
         return {
             "classification": self.classification,
             "threshold_db": self.threshold_db,
@@ -761,19 +679,19 @@ def analyse_families(
     lines, s = family(fr, "fr")
     cands["shaft"] = Candidate("shaft", _mean_db(lines), lines, basis="fr", scale=s)
 
-    lines, s = family(ff.bpfi, "BPFI")
+    lines, s = family(ff.bpfi_hz, "BPFI")
     c = Candidate("inner race", _mean_db(lines), with_sidebands(lines, fr, "fr"), basis="BPFI", scale=s)
     c.sideband_db = _mean_db(c.sidebands())
     cands["inner race"] = c
 
-    lines, s = family(ff.bpfo, "BPFO")
+    lines, s = family(ff.bpfo_hz, "BPFO")
     cands["outer race"] = Candidate("outer race", _mean_db(lines), lines, basis="BPFO", scale=s)
 
-    l1, s1 = family(ff.bsf, "BSF")
-    l2, s2 = family(ff.bsf2, "2BSF")
+    l1, s1 = family(ff.bsf_hz, "BSF")
+    l2, s2 = family(ff.ball_pass_hz, "2BSF")
     i1, i2 = _mean_db(l1), _mean_db(l2)
     use2 = not (i1 > i2)  # NaN-safe preference for the impact rate 2*BSF
-    l2 = with_sidebands(l2, ff.ftf, "FTF")
+    l2 = with_sidebands(l2, ff.ftf_hz, "FTF")
     c = Candidate("ball", i2 if use2 else i1, l1 + l2, basis="2BSF" if use2 else "BSF", scale=s2 if use2 else s1)
     c.sideband_db = _mean_db([ln for ln in l2 if ln.kind == "sideband"])
     cands["ball"] = c
@@ -808,6 +726,7 @@ def diagnose(
     tol_bins: float = 1.5,
     floor_halfwidth_hz: float | None = None,
     threshold_db: float = DEFAULT_THRESHOLD_DB,
+    prewhiten: bool = False,
 ) -> Diagnosis:
     """Envelope-spectrum diagnosis of a bearing vibration record.
 
@@ -840,6 +759,9 @@ def diagnose(
         See :func:`analyse_families`.
     threshold_db : float
         Decision threshold on the indicators, dB.
+    prewhiten : bool
+        Cepstral pre-whitening (:func:`cepstral_prewhiten`) before the band
+        selection and demodulation.
 
     Returns
     -------
@@ -876,12 +798,14 @@ def diagnose(
     """
     geo = BEARINGS[geometry] if isinstance(geometry, str) else geometry
     x = np.asarray(x, dtype=float).ravel()
+    if prewhiten:
+        x = cepstral_prewhiten(x)
     ff = fault_frequencies(geo, shaft_hz)
     table: list = []
     if isinstance(band, str):
         if band != "auto":
             raise ValueError("band must be (low, high), 'auto' or None")
-        bw_min = 2.4 * (n_harmonics * ff.bpfi + ff.shaft_hz)
+        bw_min = 2.4 * (n_harmonics * ff.bpfi_hz + ff.shaft_hz)
         band, table = select_band(x, fs, min_bandwidth_hz=bw_min)
     freq, amp = envelope_spectrum(x, fs, band=band, squared=squared, window=window)
     cands = analyse_families(
@@ -902,6 +826,99 @@ def diagnose(
         freq=freq,
         spectrum=amp,
     )
+
+
+def cepstral_prewhiten(x: np.ndarray) -> np.ndarray:
+    """Cepstral pre-whitening: the signal with its spectrum's magnitude set to one, phase kept.
+
+    Equivalent to zeroing the whole real cepstrum except at quefrency 0 (Sawalhi & Randall; Borghesani,
+    Pennacchi, Randall, Sawalhi & Ricci, MSSP 36, 2013): the discrete lines of gears and shaft and the
+    structure's resonances are flattened alike, and what is left is dominated by the impulsiveness of
+    the record, such as repeated bearing impacts. Same length and sampling as `x`; unit-free.
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    spec = np.fft.rfft(x - x.mean())
+    mag = np.abs(spec)
+    return np.fft.irfft(spec / np.maximum(mag, 1e-300 + 1e-12 * mag.max()), n=x.size)
+
+
+#: Decision threshold of :func:`diagnose_record`, dB (see its Notes).
+RECORD_THRESHOLD_DB = 11.0
+
+
+@dataclass
+class RecordDiagnosis:
+    """Result of :func:`diagnose_record`: the diagnosis and the speed it used."""
+
+    diagnosis: Diagnosis
+    speed: SpeedEstimate | None
+    speed_source: str
+
+    @property
+    def classification(self) -> str:
+        return self.diagnosis.classification
+
+
+def diagnose_record(
+    x: np.ndarray,
+    fs: float,
+    geometry: BearingGeometry | str,
+    shaft_hz: float | None = None,
+    speed_is_exact: bool = False,
+) -> RecordDiagnosis:
+    """The diagnosis ambex applies to every record, measured or simulated: one method, one threshold.
+
+    Parameters
+    ----------
+    x : array_like
+        Vibration signal (acceleration, any unit).
+    fs : float
+        Sampling rate, Hz.
+    geometry : BearingGeometry or str
+        Geometry or a key of :data:`BEARINGS`.
+    shaft_hz : float or None
+        Shaft frequency, Hz: approximate (a nameplate speed, a speed key that may be off by a percent) unless
+        `speed_is_exact`. None: estimated from the signal over :data:`SPEED_RANGE_HZ`.
+    speed_is_exact : bool
+        Use `shaft_hz` as it is (a simulation's speed), without estimating.
+
+    Returns
+    -------
+    RecordDiagnosis
+
+    Notes
+    -----
+    1. Speed (:func:`estimate_shaft_speed`): the shaft harmonics of the record, searched within +-5 % of
+       an approximate speed, refined to a fraction of a bin. If fewer than three harmonics stand out, the
+       approximate speed is used as given.
+    2. Cepstral pre-whitening (:func:`cepstral_prewhiten`) of the whole record.
+    3. Squared envelope spectrum of the whole band (no band-pass): after pre-whitening the band that
+       carries the impacts need not be chosen, and the squared envelope keeps their repetition rate as
+       lines (Randall & Antoni, MSSP 25, 2011, sec. 5; Borghesani et al. 2013).
+    4. The families of :func:`analyse_families` (3 harmonics; the ball at BSF and at 2 BSF with FTF
+       sidebands) with the default slip tolerance of 1 %, and the strongest fault family if its indicator
+       reaches RECORD_THRESHOLD_DB = 11 dB, else "none". Whitened noise is white, so the indicators of a
+       healthy record depend only on the number of bins searched, not on the machine. Measured on white
+       noise (16 seeds, 10 s at 12 kHz, 6205 at 1796 rpm) the largest fault indicator averages 7.5 dB,
+       its 95th percentile is 8.8 dB and the largest seen 9.1 dB; 11 dB leaves about 2 dB above that. On
+       the CWRU baseline record 97 the largest fault indicator is 7.8 dB.
+    """
+    geo = BEARINGS[geometry] if isinstance(geometry, str) else geometry
+    x = np.asarray(x, dtype=float).ravel()
+    speed = None
+    if shaft_hz is not None and speed_is_exact:
+        f_r, source = float(shaft_hz), "given"
+    else:
+        speed = estimate_shaft_speed(x, fs, approx_hz=shaft_hz)
+        if speed.harmonics >= 3:
+            f_r, source = speed.shaft_hz, "estimated" + (" near the given speed" if shaft_hz else "")
+        elif shaft_hz is not None:
+            f_r, source = float(shaft_hz), "given (too few shaft harmonics to estimate)"
+        else:
+            raise ValueError("the shaft speed cannot be estimated (fewer than 3 shaft harmonics stand out): "
+                             "give an approximate speed")
+    d = diagnose(x, fs, f_r, geo, band=None, squared=True, prewhiten=True, threshold_db=RECORD_THRESHOLD_DB)
+    return RecordDiagnosis(d, speed, source)
 
 
 # --------------------------------------------------------------------------
@@ -950,3 +967,164 @@ def load_cwru_mat(path: str | Path) -> dict:
         out["rpm"] = float(np.asarray(m[k]).ravel()[0])
         out["keys"]["rpm"] = k
     return out
+
+
+# --------------------------------------------------------------------------
+# Shaft speed from the signal
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SpeedEstimate:
+    """Shaft frequency estimated from the shaft harmonics of a record.
+
+    Attributes
+    ----------
+    shaft_hz : float
+        Estimated shaft frequency f_r, Hz.
+    uncertainty_hz : float
+        Standard uncertainty of `shaft_hz`, Hz: the scatter of the
+        harmonics' own estimates f_k / k about the weighted mean, divided by
+        the square root of their number, and never less than the
+        resolution bound df / (sqrt(12) K) of the highest harmonic K used.
+    harmonics : int
+        Number of harmonics that entered the refinement.
+    search_hz : (float, float)
+        Range that was searched for the fundamental, Hz.
+    """
+
+    shaft_hz: float
+    uncertainty_hz: float
+    harmonics: int
+    search_hz: tuple[float, float]
+
+    @property
+    def rpm(self) -> float:
+        return 60.0 * self.shaft_hz
+
+
+#: Search range for the shaft frequency when nothing is known, Hz (600-6000 rpm).
+SPEED_RANGE_HZ = (10.0, 100.0)
+#: Relative half-width of the search around an approximate speed given by the user.
+SPEED_SEARCH_REL = 0.05
+
+
+def estimate_shaft_speed(
+    x: np.ndarray,
+    fs: float,
+    approx_hz: float | None = None,
+    search_rel: float = SPEED_SEARCH_REL,
+    range_hz: tuple[float, float] = SPEED_RANGE_HZ,
+    n_harmonics: int = 10,
+    min_snr_db: float = 6.0,
+) -> SpeedEstimate:
+    """Shaft frequency from the harmonics k f_r (k = 1 .. `n_harmonics`) of the signal's spectrum.
+
+    Parameters
+    ----------
+    x : array_like
+        Vibration signal (any unit).
+    fs : float
+        Sampling rate, Hz.
+    approx_hz : float or None
+        An approximate shaft frequency, Hz: the search is narrowed to
+        ``approx_hz * (1 +- search_rel)``.  None: `range_hz` is searched.
+    search_rel : float
+        Relative half-width of the narrowed search.
+    range_hz : (float, float)
+        Search range without `approx_hz`, Hz.
+    n_harmonics : int
+        Harmonics K that vote for a fundamental.
+    min_snr_db : float
+        A harmonic enters the refinement if its peak stands this far above
+        the local median floor.
+
+    Returns
+    -------
+    SpeedEstimate
+
+    Notes
+    -----
+    Amplitude spectrum of the Hann-windowed record zero-padded to four
+    times its length (df = fs / 4n).  Every candidate f on a grid fine
+    enough to move the K-th harmonic by half a bin scores the mean over k of
+    log(peak near k f / local median floor), the peaks clipped at the floor
+    so that a missing harmonic costs as much as noise.  A fundamental
+    scores higher than its half (half the comb hits nothing) and, when the
+    odd harmonics exist, than its double (which finds only the even ones
+    and is then checked: if the odd harmonics of f/2 stand out, f/2 is
+    taken).  The best f is refined to a fraction of a bin: each harmonic
+    that stands `min_snr_db` above its floor is located by parabolic
+    interpolation of the log amplitude, and f_r is the k^2-weighted mean of
+    f_k / k (the k-th harmonic pins f_r k times more tightly).
+    """
+    from scipy.ndimage import maximum_filter1d, median_filter
+
+    x = np.asarray(x, dtype=float).ravel()
+    n = x.size
+    if approx_hz is not None:
+        if not (math.isfinite(approx_hz) and approx_hz > 0):
+            raise ValueError(f"approximate shaft frequency must be > 0 Hz, got {approx_hz!r}")
+        lo, hi = approx_hz * (1.0 - search_rel), approx_hz * (1.0 + search_rel)
+    else:
+        lo, hi = float(range_hz[0]), float(range_hz[1])
+    hi = min(hi, 0.5 * fs / (n_harmonics + 1))
+    if not lo < hi:
+        raise ValueError(f"cannot search shaft frequencies {lo:g}-{hi:g} Hz at fs = {fs:g} Hz")
+    nfft = 1 << int(math.ceil(math.log2(4 * n)))
+    w = _sig.get_window("hann", n)
+    spec = np.abs(np.fft.rfft((x - x.mean()) * w, n=nfft))
+    df = fs / nfft
+    top = int(math.ceil(1.05 * (n_harmonics + 1) * hi / df)) + 8
+    spec = spec[:top]
+    # floor: running median over +-1 Hz (at least 21 bins), in log to be robust
+    width = max(21, int(2.0 / df) | 1)
+    floor = np.exp(median_filter(np.log(spec + 1e-300), size=width, mode="nearest"))
+    snr = np.log(np.maximum(spec, 1e-300) / floor)
+    snr_max = maximum_filter1d(snr, size=5, mode="nearest")  # +-2 bins: window scalloping and zero padding
+    ks = np.arange(1, n_harmonics + 1)
+    ratio = 1.0 + 0.5 * df / (n_harmonics * hi)  # a log grid that moves the top harmonic by half a bin
+    grid = lo * ratio ** np.arange(int(math.log(hi / lo) / math.log(ratio)) + 2)
+
+    def comb_score(f0, harmonics):
+        # the median over the teeth: at least half the harmonics must stand out, so that neither a
+        # subharmonic (which hits every m-th tooth) nor a few strong lines of another origin can win
+        idx = np.clip(np.rint(np.outer(np.atleast_1d(f0), harmonics) / df).astype(int), 0, spec.size - 1)
+        return np.median(np.maximum(snr_max[idx], 0.0), axis=1)
+
+    scores = np.concatenate([comb_score(grid[j:j + 20000], ks) for j in range(0, grid.size, 20000)])
+    good = scores >= scores.max() - 1e-12
+    f_best = float(grid[good][np.argmin(np.abs(grid[good] - (approx_hz or grid[good][0])))])
+    # A comb at m times the fundamental finds every m-th line of it: step down while the other lines of
+    # f/m (k not a multiple of m) stand out as well.
+    threshold = math.log(10 ** (min_snr_db / 20.0))
+    stepped = True
+    while stepped:
+        stepped = False
+        for m in (2, 3):
+            others = np.array([k for k in range(1, m * n_harmonics + 1) if k % m])
+            if f_best / m >= lo and comb_score(f_best / m, others)[0] >= threshold:
+                f_best /= m
+                stepped = True
+                break
+
+    # refine: parabolic peak of the log amplitude near each harmonic
+    estimates, weights = [], []
+    logs = np.log(np.maximum(spec, 1e-300))
+    for k in ks:
+        c = int(round(k * f_best / df))
+        if c + 3 >= spec.size:
+            break
+        seg = slice(max(1, c - 2), c + 3)
+        i = seg.start + int(np.argmax(spec[seg]))
+        if snr[i] < math.log(10 ** (min_snr_db / 20.0)) or not 0 < i < spec.size - 1:
+            continue
+        den = logs[i - 1] - 2 * logs[i] + logs[i + 1]
+        off = 0.5 * (logs[i - 1] - logs[i + 1]) / den if den < 0 else 0.0
+        estimates.append((i + off) * df / k)
+        weights.append(float(k * k))
+    if not estimates:
+        return SpeedEstimate(f_best, df, 0, (lo, hi))
+    e, wk = np.asarray(estimates), np.asarray(weights)
+    f_hat = float(np.sum(wk * e) / np.sum(wk))
+    k_top = int(np.sqrt(wk.max()))
+    spread = float(np.sqrt(np.sum(wk * (e - f_hat) ** 2) / np.sum(wk)) / math.sqrt(e.size)) if e.size > 1 else 0.0
+    return SpeedEstimate(f_hat, max(spread, df / (math.sqrt(12.0) * k_top)), int(e.size), (lo, hi))

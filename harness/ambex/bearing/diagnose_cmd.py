@@ -1,9 +1,16 @@
-"""``ambex diagnose FILE``: envelope-spectrum bearing diagnosis of a record.
+"""``ambex diagnose FILE...``: bearing fault diagnosis of records, one or many.
 
-FILE is either a results CSV written by the harness (a ``time`` column in s
-plus signal columns) or a CWRU-style ``.mat`` file.  The analysis itself is
-:func:`ambex.diagnosis.diagnose`; this module only reads the input, prints a
-table and optionally writes JSON and a PNG plot.
+FILE is a results CSV written by the harness (a ``time`` column in s plus
+signal columns), a CWRU-style ``.mat`` file, or a folder of them.  The
+analysis is :func:`ambex.diagnosis.diagnose_record` (speed from the signal,
+cepstral pre-whitening, squared envelope spectrum, fault families, one
+threshold) for every record alike; ``--band``/``--squared`` switch to the
+classic envelope analysis of :func:`ambex.diagnosis.diagnose` for
+exploration.  One file: a table, optionally JSON and a PNG plot.  Several
+files or a folder of labelled records (``--labels CSV`` with columns
+``file,label``, else the label is read from the file's or its folder's name:
+inner/IR, outer/OR, ball/B, normal/healthy): one line per record, a
+confusion table, and ``--json`` writes both.
 
 Wire it into an argparse CLI with::
 
@@ -26,6 +33,7 @@ from .. import diagnosis as dg
 
 __all__ = ["add_arguments", "run"]
 
+CWRU_BASELINE_FS = 48000.0  # Hz: the CWRU normal baseline records (CWRU documentation)
 SIDECAR_PATTERNS = ("{name}.json", "{stem}.json", "{stem}_meta.json", "{stem}.meta.json", "{stem}_params.json")
 
 
@@ -35,18 +43,24 @@ class InputError(Exception):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``diagnose`` options to `parser`."""
-    parser.add_argument("file", type=Path, help="results CSV (time + signal columns) or CWRU .mat file")
+    parser.add_argument("files", type=Path, nargs="+", metavar="FILE",
+                        help="results CSV (time + signal columns), CWRU .mat file, or a folder of them")
+    parser.add_argument("--labels", type=Path, metavar="CSV",
+                        help="true classes of the records: a CSV with columns file,label (label: inner race, "
+                             "outer race, ball or none); default: from the file's or its folder's name")
     parser.add_argument(
         "--signal", metavar="NAME",
         help="CSV column or .mat key to analyse (default: CSV: first column ending in 'a_y_p' "
              "or containing 'acc'; .mat: the *_DE_time key)",
     )
     parser.add_argument("--fs", type=float, metavar="HZ",
-                        help="sampling rate in Hz (default: CSV: from the time column; .mat: 12000)")
+                        help="sampling rate in Hz (default: CSV: from the time column; .mat: 12000, or 48000 "
+                             "for a CWRU normal baseline record, whose name says 'normal')")
     parser.add_argument("--rpm", type=float,
-                        help="shaft speed in rpm (default: .mat RPM key, or from the sidecar JSON next to "
-                             "the CSV: 'shaft_speed_rpm', or a component's 'shaft_speed' parameter as "
-                             "ambex run writes it)")
+                        help="approximate shaft speed in rpm: the speed is estimated from the shaft harmonics "
+                             "within +-5 %% of it (default: the .mat RPM key, likewise approximate; a CSV's "
+                             "sidecar JSON 'shaft_speed_rpm' or a component's 'shaft_speed' as ambex run writes "
+                             "it, taken as exact; without any: estimated over 600-6000 rpm)")
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--bearing", metavar="PRESET", choices=sorted(dg.BEARINGS),
                    help="bearing preset (default: 6205-2RS for .mat, 61901 for CSV)")
@@ -58,9 +72,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="band-pass before demodulation in Hz, or 'auto' (default, most impulsive "
                              "band) or 'none'")
     parser.add_argument("--squared", action="store_true", help="use the squared envelope")
-    parser.add_argument("--harmonics", type=int, default=3, help="harmonics per fault family (default 3)")
-    parser.add_argument("--threshold-db", type=float, default=dg.DEFAULT_THRESHOLD_DB,
-                        help=f"decision threshold in dB (default {dg.DEFAULT_THRESHOLD_DB:g})")
+    parser.add_argument("--harmonics", type=int, default=3,
+                        help="harmonics per fault family (classic analysis only; default 3)")
+    parser.add_argument("--threshold-db", type=float, default=None,
+                        help=f"decision threshold in dB (classic analysis only; default "
+                             f"{dg.DEFAULT_THRESHOLD_DB:g})")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the result as JSON")
     parser.add_argument("--png", type=Path, metavar="PATH", help="plot the envelope spectrum")
 
@@ -161,7 +177,7 @@ def _geometry(args, is_mat: bool) -> tuple[dg.BearingGeometry, str]:
     if args.geometry:
         try:
             n, d, D, a = (float(v) for v in args.geometry.split(","))
-            geo = dg.BearingGeometry(int(round(n)), d * 1e-3, D * 1e-3, math.radians(a))
+            geo = dg.geometry_from_pitch(int(round(n)), d * 1e-3, D * 1e-3, math.radians(a))
         except (ValueError, TypeError) as e:
             raise InputError(f"--geometry must be N,d_mm,D_mm,alpha_deg with d < D: {e}") from None
         return geo, f"custom ({args.geometry})"
@@ -183,21 +199,19 @@ def _band(text: str | None):
     return lo, hi
 
 
-def _load(args):
-    path: Path = args.file
+def _load(args, path: Path):
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     meta: dict = {"file": str(path)}
     suffix = path.suffix.lower()
     if suffix == ".mat":
         signal, x, rpm, rpm_key = _read_mat(path, args.signal)
-        fs = args.fs if args.fs else dg.CWRU_FS
+        fs = args.fs if args.fs else (CWRU_BASELINE_FS if "normal" in path.stem.lower() else dg.CWRU_FS)
         t0 = 0.0
         t = None
         meta["rpm_source"] = "--rpm" if args.rpm else (f"mat key {rpm_key}" if rpm is not None else None)
         rpm = args.rpm if args.rpm else rpm
-        if rpm is None:
-            raise InputError(f"{path}: no RPM key in the file; give --rpm")
+        meta["rpm_exact"] = False
     elif suffix in (".csv", ".txt"):
         signal, x, t = _read_csv(path, args.signal)
         if args.fs:
@@ -210,21 +224,18 @@ def _load(args):
         else:
             raise InputError(f"{path}: no 'time' column; give --fs")
         t0 = float(t[0]) if t is not None else 0.0
+        meta["rpm_exact"] = False
         if args.rpm:
             rpm, meta["rpm_source"] = args.rpm, "--rpm"
         else:
             rpm, src = _sidecar_rpm(path)
-            if rpm is None:
-                raise InputError(
-                    f"{path}: shaft speed unknown: give --rpm (no sidecar JSON with 'shaft_speed_rpm' found; "
-                    f"looked for {', '.join(p.format(name=path.name, stem=path.stem) for p in SIDECAR_PATTERNS)})"
-                )
-            meta["rpm_source"] = f"sidecar {src}"
+            meta["rpm_source"] = f"sidecar {src}" if rpm is not None else None
+            meta["rpm_exact"] = rpm is not None  # a simulation knows its speed
     else:
         raise InputError(f"{path}: unsupported file type {path.suffix!r} (expected .csv or .mat)")
     if not (fs > 0 and math.isfinite(fs)):
         raise InputError(f"invalid sampling rate {fs}")
-    if not (rpm > 0):
+    if rpm is not None and not (math.isfinite(rpm) and rpm > 0):
         raise InputError(f"shaft speed must be positive, got {rpm} rpm")
     time = t if t is not None else t0 + np.arange(x.size) / fs
     sel = np.ones(x.size, dtype=bool)
@@ -249,9 +260,10 @@ def _table(d: dg.Diagnosis, meta: dict, bearing: str) -> str:
         f"file     {meta['file']}  signal {meta['signal']}",
         f"window   {meta['t_start_s']:.4g}-{meta['t_stop_s']:.4g} s, {d.n_samples} samples at {d.fs:g} Hz, "
         f"resolution {d.resolution_hz:.3g} Hz",
-        f"speed    {meta['rpm']:g} rpm ({ff.shaft_hz:.3f} Hz, {meta.get('rpm_source')}), bearing {bearing}",
-        f"kinematics  BPFI {ff.bpfi:.2f}  BPFO {ff.bpfo:.2f}  BSF {ff.bsf:.2f}  2BSF {ff.bsf2:.2f}  "
-        f"FTF {ff.ftf:.2f} Hz",
+        f"speed    {meta['speed_line']}, bearing {bearing}",
+        f"kinematics  BPFI {ff.bpfi_hz:.2f}  BPFO {ff.bpfo_hz:.2f}  BSF {ff.bsf_hz:.2f}  2BSF {ff.ball_pass_hz:.2f}  "
+        f"FTF {ff.ftf_hz:.2f} Hz",
+        f"method   {meta.get('method')}",
         f"band     {band}{' (auto, max spectral kurtosis)' if d.band_table else ''}; "
         f"{'squared ' if d.squared else ''}envelope",
         "",
@@ -275,7 +287,7 @@ def _plot(d: dg.Diagnosis, meta: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     ff = d.frequencies
-    fmax = 1.15 * max(3.5 * ff.bpfi, 3.5 * ff.bsf2) + ff.shaft_hz
+    fmax = 1.15 * max(3.5 * ff.bpfi_hz, 3.5 * ff.ball_pass_hz) + ff.shaft_hz
     sel = d.freq <= fmax
     fig, ax = plt.subplots(figsize=(11, 5.5), dpi=110)
     ax.plot(d.freq[sel], d.spectrum[sel], color="0.25", lw=0.8, label="envelope spectrum")
@@ -303,7 +315,7 @@ def _plot(d: dg.Diagnosis, meta: dict, path: Path) -> None:
     ax.set_xlabel("Frequency [Hz]")
     ax.set_ylabel("Envelope amplitude [signal unit" + ("²" if d.squared else "") + "]")
     band = "no band-pass" if d.band is None else f"band {d.band[0]:.0f}-{d.band[1]:.0f} Hz"
-    ax.set_title(f"{Path(meta['file']).name} [{meta['signal']}], {meta['rpm']:g} rpm, {band}: "
+    ax.set_title(f"{Path(meta['file']).name} [{meta['signal']}], {60 * ff.shaft_hz:.1f} rpm, {band}: "
                  f"{d.classification}", fontsize=11)
     ax.grid(alpha=0.3)
     ax.plot([], [], "kv", ms=6, label="found harmonic")
@@ -315,30 +327,149 @@ def _plot(d: dg.Diagnosis, meta: dict, path: Path) -> None:
     plt.close(fig)
 
 
+LABEL_WORDS = (("inner race", ("inner", "ir")), ("outer race", ("outer", "or")), ("ball", ("ball", "b")),
+               ("none", ("normal", "healthy", "none")))
+CLASSES = ("inner race", "outer race", "ball", "none")
+
+
+def _label_from_name(path: Path) -> str | None:
+    """The class a record's name or its folder's name states (whole words, or CWRU codes like IR007, B021)."""
+    import re
+
+    for text in (path.stem, path.parent.name):
+        words = [w for w in re.split(r"[^a-z]+", text.lower()) if w]
+        for label, keys in LABEL_WORDS:
+            if any(w in keys or (len(k) > 2 and w.startswith(k)) for w in words for k in keys):
+                return label
+    return None
+
+
+def _read_labels(path: Path) -> dict[str, str]:
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as e:
+        raise InputError(f"--labels {path}: {e}") from None
+    if not rows or not {"file", "label"} <= set(rows[0]):
+        raise InputError(f"--labels {path}: needs the columns file,label")
+    out = {}
+    for r in rows:
+        label = r["label"].strip().lower()
+        if label not in CLASSES:
+            raise InputError(f"--labels {path}: label {r['label']!r} of {r['file']!r} is not one of "
+                             f"{', '.join(CLASSES)}")
+        out[Path(r["file"].strip()).name] = label
+    return out
+
+
+def _analyse(args, path: Path):
+    """Load one record and diagnose it; returns (diagnosis, meta, geometry, bearing name)."""
+    x, fs, rpm, meta = _load(args, path)
+    geo, bearing = _geometry(args, path.suffix.lower() == ".mat")
+    band = _band(args.band)
+    if args.harmonics < 1:
+        raise InputError("--harmonics must be >= 1")
+    if band not in (None, "auto") and band[1] >= 0.5 * fs:
+        raise InputError(f"--band upper edge must be below fs/2 = {0.5 * fs:g} Hz")
+    classic = args.band is not None or args.squared or args.threshold_db is not None or args.harmonics != 3
+    shaft_hz = rpm / 60.0 if rpm is not None else None
+    try:
+        record = dg.diagnose_record(x, fs, geo, shaft_hz, speed_is_exact=meta["rpm_exact"])
+        d = record.diagnosis
+        if classic:
+            d = dg.diagnose(x, fs, d.frequencies.shaft_hz, geo, band=band, squared=args.squared,
+                            n_harmonics=args.harmonics,
+                            threshold_db=dg.DEFAULT_THRESHOLD_DB if args.threshold_db is None else args.threshold_db)
+    except ValueError as e:  # no speed to be had, or fault families above fs/2 for this speed and sampling rate
+        hint = "; give --rpm" if "speed" in str(e) else ""
+        raise InputError(f"cannot analyse {path} at {fs:g} Hz: {e}{hint}") from None
+    given = f"given {rpm:g} rpm ({meta['rpm_source']})" if rpm is not None else "no speed given"
+    sp = record.speed
+    if sp is not None:
+        meta["speed_estimate"] = {"rpm": sp.rpm, "uncertainty_rpm": 60 * sp.uncertainty_hz,
+                                  "harmonics": sp.harmonics, "search_rpm": [60 * sp.search_hz[0],
+                                                                             60 * sp.search_hz[1]]}
+        est = (f"estimated {sp.rpm:.1f} +- {60 * sp.uncertainty_hz:.2f} rpm from {sp.harmonics} shaft harmonics"
+               if sp.harmonics else "too few shaft harmonics to estimate")
+    else:
+        est = "used as exact"
+    meta["rpm_used"] = 60.0 * d.frequencies.shaft_hz
+    meta["speed_source"] = record.speed_source
+    meta["method"] = "classic envelope" if classic else "cepstral pre-whitening + squared envelope"
+    meta["speed_line"] = f"{meta['rpm_used']:.1f} rpm ({d.frequencies.shaft_hz:.3f} Hz): {given}; {est}"
+    return d, meta, geo, bearing
+
+
+def _records(paths: list[Path]) -> list[Path]:
+    out = []
+    for p in paths:
+        if p.is_dir():
+            out += sorted(q for q in p.iterdir() if q.suffix.lower() in (".mat", ".csv"))
+        else:
+            out.append(p)
+    return out
+
+
+def _confusion_text(table: dict, classes) -> str:
+    width = max(len(c) for c in classes) + 2
+    lines = ["true \\ found".ljust(width) + "".join(c.rjust(width) for c in classes)]
+    for t in classes:
+        lines.append(t.ljust(width) + "".join(str(table[t][f]).rjust(width) for f in classes))
+    return "\n".join(lines)
+
+
+def _run_batch(args, paths: list[Path]) -> int:
+    labels = _read_labels(args.labels) if args.labels else {}
+    rows = []
+    for path in paths:
+        truth = labels.get(path.name) if args.labels else _label_from_name(path)
+        if truth is None:
+            raise InputError(f"{path}: no label (not in --labels, and its name states none)")
+        d, meta, _, bearing = _analyse(args, path)
+        rows.append({"file": str(path), "label": truth, "classification": d.classification,
+                     "rpm_used": meta["rpm_used"], "speed": meta.get("speed_estimate"),
+                     "indicators_db": {k: (v if math.isfinite(v) else None) for k, v in d.indicators.items()}})
+        ind = "  ".join(f"{k} {v:5.1f}" for k, v in d.indicators.items())
+        mark = "ok" if truth == d.classification else "WRONG"
+        print(f"{path.name:<24} {truth:<11} -> {d.classification:<11} {mark:<5} {meta['rpm_used']:7.1f} rpm  {ind}")
+    table = {t: {f: 0 for f in CLASSES} for t in CLASSES}
+    for r in rows:
+        table[r["label"]][r["classification"]] += 1
+    right = sum(table[c][c] for c in CLASSES)
+    print("\n" + _confusion_text(table, CLASSES))
+    print(f"\n{right} of {len(rows)} records classified right")
+    if args.json:
+        out = {"method": "ambex.diagnosis.diagnose_record", "records": rows, "classes": list(CLASSES),
+               "confusion": table, "right": right, "total": len(rows)}
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def run(args) -> int:
     """Execute ``ambex diagnose``; returns 0 on success, 2 on bad input."""
     try:
-        x, fs, rpm, meta = _load(args)
-        geo, bearing = _geometry(args, args.file.suffix.lower() == ".mat")
-        band = _band(args.band)
-        if args.harmonics < 1:
-            raise InputError("--harmonics must be >= 1")
-        if band not in (None, "auto") and band[1] >= 0.5 * fs:
-            raise InputError(f"--band upper edge must be below fs/2 = {0.5 * fs:g} Hz")
-        if not (math.isfinite(rpm) and rpm > 0):
-            raise InputError(f"shaft speed {rpm!r} rpm must be > 0")
-        try:
-            d = dg.diagnose(x, fs, rpm / 60.0, geo, band=band, squared=args.squared,
-                            n_harmonics=args.harmonics, threshold_db=args.threshold_db)
-        except ValueError as e:  # e.g. fault families above fs/2 for this speed and sampling rate
-            raise InputError(f"cannot analyse {args.file} at {rpm:g} rpm and {fs:g} Hz: {e}") from None
+        for p in args.files:
+            if not p.exists():
+                raise InputError(f"{p}: no such file")
+        paths = _records(args.files)
+        if not paths:
+            raise InputError(f"no .mat or .csv records in {', '.join(map(str, args.files))}")
+        if len(paths) > 1 or any(p.is_dir() for p in args.files) or args.labels:
+            try:
+                return _run_batch(args, paths)
+            except OSError as e:
+                print(f"ambex diagnose: error: cannot write the output: {e}", file=sys.stderr)
+                return 2
+        d, meta, geo, bearing = _analyse(args, paths[0])
     except InputError as e:
         print(f"ambex diagnose: error: {e}", file=sys.stderr)
         return 2
     print(_table(d, meta, bearing))
     try:
         if args.json:
-            out = {"input": {**meta, "bearing": bearing,
+            out = {"input": {**{k: v for k, v in meta.items() if k != "speed_line"}, "bearing": bearing,
                              "geometry": {k: getattr(geo, k) for k in
                                           ("n_balls", "ball_diameter_m", "pitch_diameter_m", "contact_angle_rad")}},
                    **d.to_dict()}

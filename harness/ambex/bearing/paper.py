@@ -154,7 +154,7 @@ def _analyse(res, window: tuple[float, float], fr: float, ff) -> dict:
             "rms_before_window_ratio": (float(np.sqrt(np.mean(full_x[before] ** 2)) / np.sqrt(np.mean(x * x)))
                                         if before.any() else None),
         },
-        "lines": _lines(freq, amp, fr, ff.bpfi),
+        "lines": _lines(freq, amp, fr, ff.bpfi_hz),
         # Through the virtual accelerometer (sensor noise, automatic band): what a user would measure.
         "diagnosis": {
             "classification": diag.classification,
@@ -413,9 +413,9 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
 
     files = {"fig5ab": out_dir / "fig5ab_acceleration.png", "fig5c": out_dir / "fig5c_envelope.png",
              "zoom": out_dir / "envelope_zoom.png", "summary": out_dir / "summary.json"}
-    _fig_acceleration(files["fig5ab"], runs, window, fr, ff.bpfi)
-    _fig_envelope(files["fig5c"], spectra, cases, fr, ff.bpfi)
-    _fig_zoom(files["zoom"], spectra, cases, fr, ff.bpfi)
+    _fig_acceleration(files["fig5ab"], runs, window, fr, ff.bpfi_hz)
+    _fig_envelope(files["fig5c"], spectra, cases, fr, ff.bpfi_hz)
+    _fig_zoom(files["zoom"], spectra, cases, fr, ff.bpfi_hz)
 
     w, wo = cases["with_amb"], cases["without_amb"]
     ind = lambda c: c["diagnosis"]["indicators_db"]["inner race"]  # noqa: E731
@@ -423,7 +423,7 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
         "paper": PAPER,
         "theory": {
             "bearing": BEARING, "equation": "eq. (27), BPFI = N f_r / 2 (1 + d/D cos alpha)",
-            "shaft_hz": fr, "bpfi_hz": ff.bpfi, "bpfo_hz": ff.bpfo, "bsf_hz": ff.bsf, "ftf_hz": ff.ftf,
+            "shaft_hz": fr, "bpfi_hz": ff.bpfi_hz, "bpfo_hz": ff.bpfo_hz, "bsf_hz": ff.bsf_hz, "ftf_hz": ff.ftf_hz,
         },
         "scenario": {
             "system": str(path), "shaft_speed_rpm": rpm, "dent_length_m": PAPER["dent_length_m"],
@@ -447,7 +447,7 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
             "inner_race_indicator_diff_db": ind(w) - ind(wo),
         },
         "paper_vs_ours": [
-            {"quantity": "BPFI, theory eq. (27) (Hz)", "paper": PAPER["bpfi_theory_hz"], "ours": ff.bpfi},
+            {"quantity": "BPFI, theory eq. (27) (Hz)", "paper": PAPER["bpfi_theory_hz"], "ours": ff.bpfi_hz},
             {"quantity": "BPFI, simulated (Hz)", "paper": PAPER["bpfi_simulated_hz"],
              "ours": {k: cases[k]["lines"]["BPFI"]["found_hz"] for k in cases}},
             {"quantity": "BPFI, measured (Hz)", "paper": PAPER["bpfi_measured_hz"], "ours": None},
