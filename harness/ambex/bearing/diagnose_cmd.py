@@ -63,7 +63,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "it, taken as exact; without any: estimated over 600-6000 rpm)")
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--bearing", metavar="PRESET", choices=sorted(dg.BEARINGS),
-                   help="bearing preset (default: 6205-2RS for .mat, 61901 for CSV)")
+                   help="bearing preset (default: 6205-2RS for .mat; for a CSV the `bearing` parameter in its "
+                        "sidecar JSON, else 61901)")
     g.add_argument("--geometry", metavar="N,d_mm,D_mm,alpha_deg",
                    help="bearing geometry: balls, ball diameter mm, pitch diameter mm, contact angle deg")
     parser.add_argument("--t-start", type=float, metavar="S", help="analyse from this time, s")
@@ -173,7 +174,22 @@ def _read_mat(path: Path, signal: str | None):
     return signal, x, rpm, (rpm_keys[0] if rpm_keys else None)
 
 
-def _geometry(args, is_mat: bool) -> tuple[dg.BearingGeometry, str]:
+def _sidecar_bearing(path: Path) -> str | None:
+    """The bearing preset a results sidecar names (a component's `bearing` parameter), as a BEARINGS key."""
+    for pat in SIDECAR_PATTERNS:
+        p = path.with_name(pat.format(name=path.name, stem=path.stem))
+        if p.is_file():
+            try:
+                v = _find_key(json.loads(p.read_text()), "bearing")
+            except (OSError, ValueError):
+                continue
+            names = {61901: "61901", 6205: "6205-2RS"}
+            if isinstance(v, (int, float)) and int(v) in names:
+                return names[int(v)]
+    return None
+
+
+def _geometry(args, is_mat: bool, path: Path | None = None) -> tuple[dg.BearingGeometry, str]:
     if args.geometry:
         try:
             n, d, D, a = (float(v) for v in args.geometry.split(","))
@@ -181,7 +197,7 @@ def _geometry(args, is_mat: bool) -> tuple[dg.BearingGeometry, str]:
         except (ValueError, TypeError) as e:
             raise InputError(f"--geometry must be N,d_mm,D_mm,alpha_deg with d < D: {e}") from None
         return geo, f"custom ({args.geometry})"
-    name = args.bearing or ("6205-2RS" if is_mat else "61901")
+    name = args.bearing or ("6205-2RS" if is_mat else (path and _sidecar_bearing(path)) or "61901")
     return dg.BEARINGS[name], name
 
 
@@ -365,7 +381,7 @@ def _read_labels(path: Path) -> dict[str, str]:
 def _analyse(args, path: Path):
     """Load one record and diagnose it; returns (diagnosis, meta, geometry, bearing name)."""
     x, fs, rpm, meta = _load(args, path)
-    geo, bearing = _geometry(args, path.suffix.lower() == ".mat")
+    geo, bearing = _geometry(args, path.suffix.lower() == ".mat", path)
     band = _band(args.band)
     if args.harmonics < 1:
         raise InputError("--harmonics must be >= 1")
@@ -400,11 +416,12 @@ def _analyse(args, path: Path):
     return d, meta, geo, bearing
 
 
-def _records(paths: list[Path]) -> list[Path]:
+def _records(paths: list[Path], labels: Path | None) -> list[Path]:
+    skip = labels.resolve() if labels else None
     out = []
     for p in paths:
         if p.is_dir():
-            out += sorted(q for q in p.iterdir() if q.suffix.lower() in (".mat", ".csv"))
+            out += sorted(q for q in p.iterdir() if q.suffix.lower() in (".mat", ".csv") and q.resolve() != skip)
         else:
             out.append(p)
     return out
@@ -453,7 +470,7 @@ def run(args) -> int:
         for p in args.files:
             if not p.exists():
                 raise InputError(f"{p}: no such file")
-        paths = _records(args.files)
+        paths = _records(args.files, args.labels)
         if not paths:
             raise InputError(f"no .mat or .csv records in {', '.join(map(str, args.files))}")
         if len(paths) > 1 or any(p.is_dir() for p in args.files) or args.labels:
