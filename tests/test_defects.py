@@ -1,0 +1,216 @@
+"""Issue 11: every defect kind in the plant, the 6205 preset, and the diagnosis of real and simulated records.
+
+The expected frequencies are derived here from the equations: the cage speed of eq. (3), the ball angles
+of eq. (2), rolling without slip for the ball spin; not taken from the program.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipk
+
+from ambex import diagnosis as dg
+from ambex.bearing import cwru, diagnose_cmd
+from ambex.bearing.reference import simulate_reference
+from ambex_model.presets import PRESETS
+from test_diagnosis import cwru_file
+
+FS = 20_000.0  # Hz, output rate of the short plant runs
+RPM = 1800.0
+F_S = RPM / 60.0
+N, R, r, D_B = 10, 10.59e-3, 7.41e-3, 3.18e-3  # Table 2
+OMEGA_C = 2 * math.pi * F_S * r / (R + r)  # eq. (3)
+F_C = OMEGA_C / (2 * math.pi)
+BPFO = N * F_C  # the N balls pass a fixed point of the outer race
+BPFI = N * (F_S - F_C)  # ... and a point of the inner race, which turns at f_s
+BALL_PASS = 2 * F_C * R / (D_B / 2)  # spin omega_c R / r_b (no slip at the outer race), two races per turn
+SETTLE = 0.2
+DURATION = 1.0  # s analysed: 1 Hz bins
+
+
+def plant_run(values: dict, duration: float = DURATION) -> np.ndarray:
+    """Noise-free vertical pedestal acceleration of the plant kernel (no AMB), after the start transient."""
+    res = simulate_reference(None, stop_time=SETTLE + duration, step_size=1 / FS,
+                             overrides={"BearingPedestal": {"shaft_speed": RPM, "dent_length": 0.0, **values},
+                                        "BiasCurrent": {"enabled": False}})
+    return res["BearingPedestal.a_y_p"][res.time >= SETTLE - 1e-12][:-1]
+
+
+def squared_envelope(a):
+    return dg.envelope_spectrum(a, FS, band=(1000.0, 9000.0), squared=True)
+
+
+def peak(freq, amp, f0, halfwidth):
+    """(frequency, amplitude, amplitude / local median) of the largest bin within f0 +- halfwidth."""
+    sel = np.flatnonzero(np.abs(freq - f0) <= halfwidth)
+    i = sel[np.argmax(amp[sel])]
+    around = amp[(np.abs(freq - f0) <= 25.0) & (np.abs(freq - f0) > halfwidth)]
+    return freq[i], amp[i], amp[i] / np.median(around)
+
+
+OUTER_6 = {"defect1_kind": 1, "defect1_length": 0.2e-3, "defect1_angle": -math.pi / 2}
+BALL = {"defect1_kind": 2, "defect1_length": 0.2e-3, "defect1_angle": 0.3}
+
+
+@pytest.fixture(scope="module")
+def healthy():
+    return squared_envelope(plant_run({}))
+
+
+def test_outer_race_defect_rings_at_bpfo(healthy):
+    freq, amp = squared_envelope(plant_run(OUTER_6))
+    df = freq[1] - freq[0]
+    for k in (1, 2, 3):
+        f, a, snr = peak(freq, amp, k * BPFO, 0.05 * k * BPFO)
+        assert abs(f - k * BPFO) <= df, (k, f, k * BPFO)
+        assert snr > 10.0
+    # the varying compliance of a healthy bearing is also at BPFO: the dent's line must stand far above it
+    assert peak(freq, amp, BPFO, 2)[1] > 10 * peak(*healthy, BPFO, 2)[1]
+
+
+def test_ball_defect_rings_at_twice_bsf_with_cage_sidebands(healthy):
+    freq, amp = squared_envelope(plant_run(BALL))
+    df = freq[1] - freq[0]
+    f, a, snr = peak(freq, amp, BALL_PASS, 0.05 * BALL_PASS)
+    assert abs(f - BALL_PASS) <= df and snr > 10.0, (f, BALL_PASS, snr)
+    for side in (-1, 1):  # the defective ball is carried through the load zone once per cage turn
+        fs_, a_s, snr_s = peak(freq, amp, BALL_PASS + side * F_C, 0.3 * F_C)
+        assert abs(fs_ - (BALL_PASS + side * F_C)) <= df and snr_s > 4.0, (side, fs_, snr_s)
+    assert peak(freq, amp, BALL_PASS, 2)[1] > 10 * peak(*healthy, BALL_PASS, 2)[1]
+
+
+def test_inner_race_dent_rings_at_bpfi_with_shaft_sidebands():
+    freq, amp = squared_envelope(plant_run({"dent_length": 0.2e-3}))
+    df = freq[1] - freq[0]
+    f, a, snr = peak(freq, amp, BPFI, 0.05 * BPFI)
+    assert abs(f - BPFI) <= df and snr > 10.0
+    for side in (-1, 1):  # the dent turns through the load zone once per shaft turn
+        fs_, a_s, snr_s = peak(freq, amp, BPFI + side * F_S, 0.2 * F_S)
+        assert abs(fs_ - (BPFI + side * F_S)) <= df and snr_s > 4.0
+
+
+def test_two_defects_at_once_give_both_families(healthy):
+    # an outer-race dent in slot 1 and a ball dent in slot 2
+    freq, amp = squared_envelope(plant_run({**OUTER_6, **{k.replace("1", "2"): v for k, v in BALL.items()}}))
+    df = freq[1] - freq[0]
+    for f0 in (BPFO, BALL_PASS):
+        f, a, snr = peak(freq, amp, f0, 0.03 * f0)
+        # the outer-race family (BPFO harmonics, their sidebands) raises the median around 2 BSF: the line
+        # must be the largest near 2 BSF, at its bin, and far above what a healthy bearing has there
+        assert abs(f - f0) <= df and snr > 3.0, (f0, f, snr)
+        assert a > 10 * peak(*healthy, f0, 2)[1]
+
+
+# --------------------------------------------------------------------------------------------- 6205 preset
+def test_6205_fault_frequencies_are_the_cwru_multipliers():
+    # shared/data/cwru/README.md: BPFI 5.4152, BPFO 3.5848, FTF 0.39828, BSF 4.7135 (the CWRU "BSF" is the
+    # ball's impact rate, 2 x the spin frequency)
+    ff = dg.fault_frequencies(dg.BEARINGS["6205-2RS"], 1.0)
+    for ours, ref in ((ff.bpfi_hz, 5.4152), (ff.bpfo_hz, 3.5848), (ff.ftf_hz, 0.39828), (ff.ball_pass_hz, 4.7135)):
+        assert abs(ours - ref) / ref < 1e-4, (ours, ref)
+
+
+def test_6205_contact_stiffness_is_hertz_point_contact():
+    """Harris: delta = 2.79e-4 delta* Q^(2/3) (sum rho)^(1/3) [mm, N, 1/mm] for steel, per contact; a ball's
+    two contacts in series. Evaluated here with scipy's elliptic integrals and root finder."""
+    d, pitch, f = 0.3126 * 25.4, 1.537 * 25.4, 0.52  # mm
+    def stiffness(rho_race):  # N/mm^1.5
+        s = 4 / d + rho_race - 1 / (f * d)
+        diff = (rho_race + 1 / (f * d)) / s
+        kappa = brentq(lambda k: ((k * k + 1) * ellipe(1 - 1 / k**2) - 2 * ellipk(1 - 1 / k**2))
+                       / ((k * k - 1) * ellipe(1 - 1 / k**2)) - diff, 1.0001, 100)
+        m = 1 - 1 / kappa**2
+        delta_star = 2 * ellipk(m) / math.pi * (math.pi / (2 * kappa**2 * ellipe(m))) ** (1 / 3)
+        return (2.79e-4 * delta_star) ** -1.5 * s ** -0.5
+    k_i, k_o = stiffness(2 / (pitch - d)), stiffness(-2 / (pitch + d))
+    k_b = (k_i ** (-2 / 3) + k_o ** (-2 / 3)) ** -1.5 * 1000 ** 1.5  # N/m^1.5
+    assert abs(PRESETS[6205]["K_b"] - k_b) / k_b < 0.01  # 2.79e-4 is Harris's rounding of E, nu for steel
+
+
+def test_bearing_preset_and_defect_slots_in_the_fmu(fmu_paths):
+    md = read_model_description(str(fmu_paths["BearingPedestal"]))
+    by_name = {v.name: v for v in md.modelVariables}
+    for k in (1, 2, 3):
+        assert "outer race" in by_name[f"defect{k}_kind"].description
+        assert "6 o'clock" in by_name[f"defect{k}_angle"].description
+    assert by_name["bearing"].start == "61901" or int(by_name["bearing"].start) == 61901
+    values = {"bearing": 6205, "shaft_speed": 1797.0, "dent_length": 0.0, **OUTER_6}
+    r = simulate_fmu(str(fmu_paths["BearingPedestal"]), stop_time=0.02, step_size=5e-5, output_interval=5e-5,
+                     start_values=values, output=["a_y_p", "f_BPFO", "f_2BSF"])
+    ff = dg.fault_frequencies(dg.BEARINGS["6205"], 1797.0 / 60)
+    assert r["f_BPFO"][-1] == pytest.approx(ff.bpfo_hz, rel=1e-12)
+    assert r["f_2BSF"][-1] == pytest.approx(ff.ball_pass_hz, rel=1e-12)
+    ref = simulate_reference(None, stop_time=0.02, step_size=5e-5,
+                             overrides={"BearingPedestal": values, "BiasCurrent": {"enabled": False}})
+    # two paths to the same kernel: the FMU (held zero external force) and the monolithic reference (AMB at 0 A)
+    assert np.allclose(r["a_y_p"], ref["BearingPedestal.a_y_p"], rtol=1e-9, atol=1e-9 * np.abs(r["a_y_p"]).max())
+
+
+# --------------------------------------------------------------------------------------------- diagnosis
+def parse(argv):
+    p = argparse.ArgumentParser()
+    diagnose_cmd.add_arguments(p)
+    return p.parse_args([str(a) for a in argv])
+
+
+def test_simulated_cwru_conditions_are_diagnosed_right(tmp_path):
+    for case in cwru.CASES:
+        cwru.write_record(case, tmp_path, duration_s=2.0)
+    labels = cwru.write_labels(tmp_path)
+    out = tmp_path / "confusion.json"
+    assert diagnose_cmd.run(parse([tmp_path, "--labels", labels, "--json", out])) == 0
+    result = json.loads(out.read_text())
+    wrong = [(r["file"], r["label"], r["classification"]) for r in result["records"]
+             if r["label"] != r["classification"]]
+    assert wrong == [] and result["right"] == len(cwru.CASES) == 5
+
+
+SHARED = {"106_1.mat": "inner race", "3001_0.mat": "inner race", "130at6_0.mat": "outer race",
+          "158_1.mat": "outer race", "118_0.mat": "ball", "222_0.mat": "ball", "3005_0.mat": "ball",
+          "97_Normal_0.mat": "none"}
+KNOWN_MISSES = {"3001_0.mat", "118_0.mat"}
+
+
+@pytest.mark.parametrize("name", sorted(SHARED))
+def test_shared_cwru_record_classified_right(name):
+    if name in KNOWN_MISSES:
+        pytest.xfail("not found by the one method (see the README's confusion table)")
+    m = dg.load_cwru_mat(cwru_file(name))
+    fs = 48_000.0 if "Normal" in name else 12_000.0
+    r = dg.diagnose_record(m["DE"], fs, "6205", (m["rpm"] or 1797.0) / 60)
+    assert r.classification == SHARED[name], r.diagnosis.indicators
+
+
+@pytest.mark.parametrize("name", ["106_1.mat", "118_0.mat", "130at6_0.mat", "222_0.mat", "97_Normal_0.mat"])
+def test_speed_estimate_matches_the_rpm_key(name):
+    m = dg.load_cwru_mat(cwru_file(name))
+    fs = 48_000.0 if "Normal" in name else 12_000.0
+    s = dg.estimate_shaft_speed(m["DE"], fs, approx_hz=1797.0 / 60)  # the data set's nominal speed, not the key
+    assert abs(s.rpm - m["rpm"]) / m["rpm"] < 0.005, (s.rpm, m["rpm"])
+    assert s.harmonics >= 5 and 0 < s.uncertainty_hz < 0.01 * s.shaft_hz
+
+
+def test_speed_of_158_agrees_between_the_two_accelerometers_not_with_its_key():
+    """158_1's key says 1773 rpm; its drive-end and fan-end shaft harmonics agree on ~1797 rpm, and so do its
+    BPFO lines (107.3 Hz = 3.5848 x 29.94 Hz): the key is off, the estimate is not."""
+    m = dg.load_cwru_mat(cwru_file("158_1.mat"))
+    de = dg.estimate_shaft_speed(m["DE"], 12_000.0, approx_hz=m["rpm"] / 60)
+    fe = dg.estimate_shaft_speed(m["FE"], 12_000.0, approx_hz=m["rpm"] / 60)
+    assert abs(de.rpm - fe.rpm) / fe.rpm < 0.001
+    assert abs(de.rpm - m["rpm"]) / m["rpm"] > 0.01
+
+
+@pytest.mark.parametrize("name", ["3001_0.mat", "3005_0.mat"])
+def test_keyless_records_use_the_estimated_speed(name):
+    m = dg.load_cwru_mat(cwru_file(name))
+    assert m["rpm"] is None
+    r = dg.diagnose_record(m["DE"], 12_000.0, "6205", 1797.0 / 60)
+    assert r.speed_source.startswith("estimated") and r.speed.harmonics >= 5
+    assert r.diagnosis.frequencies.shaft_hz == r.speed.shaft_hz
+    assert abs(r.speed.rpm - 1797.0) < 0.05 * 1797.0
