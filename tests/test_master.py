@@ -170,7 +170,8 @@ def test_gauss_seidel_order_comes_from_model_structure(ssp):
         assert order.index("AmbActuator") > order.index("BearingPedestal")
         # The plant -> AMB -> plant loop is cut at the plant, which has no direct feedthrough.
         assert ex.step_order.index("BearingPedestal") < ex.step_order.index("AmbActuator")
-        assert ex.feedthrough == {"BearingPedestal": False, "AmbActuator": True, "BiasCurrent": False}
+        assert {n: ex.has_feedthrough(n) for n in ex.names} == {"BearingPedestal": False, "AmbActuator": True,
+                                                                 "BiasCurrent": False}
     finally:
         ex.terminate()
 
@@ -214,6 +215,9 @@ def test_shipped_build_is_rebuilt_when_the_sources_change(tmp_path, monkeypatch)
     assert not build.is_current(out)
     build.ensure_built(out, quiet=True)
     assert build.is_current(out) and (out / "ambex.ssp").is_file()
+    # the native build (issue 8) next to the Python one, with its own systems
+    assert (out / "native" / "ambex.ssp").is_file() and (out / "native" / "ambex-split.ssp").is_file()
+    assert len(list((out / "native").glob("*.fmu"))) == len(build.FMUS)
     stamp = (out / build.STAMP).stat().st_mtime_ns
     build.ensure_built(out, quiet=True)  # current: nothing rebuilt
     assert (out / build.STAMP).stat().st_mtime_ns == stamp

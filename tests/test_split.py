@@ -28,6 +28,9 @@ from ambex_model import split as sp
 from ambex_model.amb import amb_forces
 from ambex_model.parameters import PLANT_DEFAULTS as D0, amb_from_named, plant_from_named
 
+# Every test here runs against the Python (pythonfmu) and the native (C) build; see conftest.py.
+FMU_BUILDS = ("python", "native")
+
 H = 5e-5
 BPFI = 176.5
 K_P_STIFF = 4.5e7  # the swapped-in pedestal: three times stiffer than Table 2's
@@ -319,15 +322,14 @@ def test_swapped_pedestal_static_deflection_and_resonance(ssps, stiff_pedestal):
 
 
 def test_user_pedestal_without_states_support_still_couples(ssps, stiff_pedestal):
-    """The coupled algorithm uses only inputs and doStep: it never asks a group member for its FMU state."""
+    """The coupled algorithm uses only inputs and doStep: it never asks a group member for its FMU state (the
+    Execution protocol it steps through has no state call at all, see tests/test_protocol.py)."""
     system = read_system(ssps[1]).replace_component("Pedestal", stiff_pedestal)
     ex = Execution(system)
     try:
         algo = Coupled(substeps=2)
         ex.initialize(0.0, 0.01)
         algo.initialize(ex)
-        for comp in ex.components.values():
-            comp.save_state = comp.restore_state = None  # any use would raise TypeError
         t = 0.0
         for _ in range(20):
             algo.step(ex, t, H)

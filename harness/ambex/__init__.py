@@ -14,25 +14,32 @@ This module is the facade most users need: `load_system` (which also knows the s
 """
 from pathlib import Path
 
-from .engine.execution import IncompatibleComponent
+from ambex_fmukit._version import __version__
+
+from .engine.interface import IncompatibleComponent
 from .engine.fmi import ComponentError
 from .engine.observers import Results
 from .engine.run import SimulationError, run_system
 from .engine.simulation import Simulation
 
-__version__ = "0.1.0"
 __all__ = ["Simulation", "load_system", "run_system", "reference", "Results", "ComponentError", "SimulationError",
            "IncompatibleComponent", "__version__"]
 
 
-def load_system(path: "Path | str | None" = None) -> Simulation:
+def load_system(path: "Path | str | None" = None, *, build: str | None = None) -> Simulation:
     """Load an .ssp archive or an .ssd file (next to its FMUs); None or "default": the shipped system,
-    built first if build/fmus is missing or older than the sources."""
+    built first if build/fmus is missing or older than the sources.
+
+    `build` chooses the FMUs of the shipped system: "python" (pythonfmu, the default) or "native" (C, no
+    Python inside the FMUs; same variables and results, faster). It applies to "default" only.
+    """
     from .engine import simulation
 
     if path is None or str(path) == "default":
-        from .bearing.build import default_ssp_path
-        path = default_ssp_path(build_if_missing=True)
+        from .bearing.build import DEFAULT_BUILD, default_ssp_path
+        path = default_ssp_path(build_if_missing=True, build=build or DEFAULT_BUILD)
+    elif build is not None:
+        raise ValueError(f"build = {build!r} applies to the shipped system only, not to {path}")
     return simulation.load_system(path)
 
 
