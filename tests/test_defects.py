@@ -214,3 +214,18 @@ def test_keyless_records_use_the_estimated_speed(name):
     assert r.speed_source.startswith("estimated") and r.speed.harmonics >= 5
     assert r.diagnosis.frequencies.shaft_hz == r.speed.shaft_hz
     assert abs(r.speed.rpm - 1797.0) < 0.05 * 1797.0
+
+
+def test_native_preset_table_is_the_python_one():
+    """fmu_src/native/presets.h is written from ambex_model.presets.PRESETS: the same doubles, in order."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "fmu_src" / "native" / "presets.h").read_text()
+    rows = re.findall(r"^\s*\{(\d+), (\d+), ([^}]*)\},", text, re.M)
+    names = ("R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "c_s", "m_p", "K_p", "c_p")
+    assert [int(n) for n, *_ in rows] == list(PRESETS)
+    for number, n_balls, values in rows:
+        p = PRESETS[int(number)]
+        assert int(n_balls) == p["n_balls"]
+        assert [float(x) for x in values.split(",")] == [float(p[k]) for k in names]

@@ -465,3 +465,22 @@ def test_native_system_in_the_ecos_command_line(ssps, master_rms, tmp_path):
     ratio = rms(a) / master_rms
     print(f"ecos CLI / ambex master a_y_p RMS: {ratio:.5f}")
     assert abs(ratio - 1.0) < 0.01
+
+
+@pytest.mark.parametrize("model", ["BearingPedestal", "Bearing"])
+def test_native_agrees_with_python_with_every_defect_kind_on_the_6205(python_fmu_dir, native_fmu_dir, model):
+    """Issue 11: the 6205 preset with an inner-race dent, an outer-race dent at 6 o'clock and a ball dent at
+    once, unbalance; every output at every step to 1e-9 relative, and the calculated f_2BSF alike."""
+    start = {"bearing": 6205, "shaft_speed": 1797.0, "F_u": 100.0, "dent_length": 0.18e-3,
+             "defect1_kind": 1, "defect1_length": 0.18e-3, "defect1_angle": -1.5707963267948966,
+             "defect2_kind": 2, "defect2_length": 0.3e-3, "defect2_angle": 0.4}
+    if model == "Bearing":
+        start.update({"y_p": -2e-6, "v_y_p": 1e-4, "F_MY": -30.0})
+    md = read_model_description(str(python_fmu_dir / f"{model}.fmu"))
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"] + ["f_2BSF"]
+    runs = [simulate_fmu(str(d / f"{model}.fmu"), stop_time=0.05, output_interval=H, start_values=start,
+                         output=outputs) for d in (python_fmu_dir, native_fmu_dir)]
+    for name in runs[0].dtype.names:
+        a, b = runs[1][name], runs[0][name]
+        assert np.all(np.abs(a - b) <= 1e-9 * np.abs(b)), name
+    assert np.std(runs[0]["F_bx"]) > 0

@@ -8,12 +8,14 @@
 #include "plant.h"
 
 /* value references, in the order of the modelDescription */
-enum { V_n_balls, V_R, V_r, V_d_b, V_D, V_alpha, V_K_b, V_r_0, V_m_s, V_c_s, V_g, V_dent_length, V_dent_phase,
-    V_shaft_speed, V_F_u, V_h_max, V_pedestal_linear, V_x_s0, V_y_s0, V_f_r, V_f_BPFI, V_f_BPFO, V_f_BSF, V_f_FTF,
+enum { V_bearing, V_n_balls, V_R, V_r, V_d_b, V_D, V_alpha, V_K_b, V_r_0, V_m_s, V_c_s, V_g, V_dent_length, V_dent_phase, V_defect1_kind, V_defect1_length, V_defect1_angle, V_defect2_kind, V_defect2_length,
+    V_defect2_angle, V_defect3_kind, V_defect3_length, V_defect3_angle,
+    V_shaft_speed, V_F_u, V_h_max, V_pedestal_linear, V_x_s0, V_y_s0, V_f_r, V_f_BPFI, V_f_BPFO, V_f_BSF, V_f_FTF, V_f_2BSF,
     V_dent_depth, V_dent_arc, V_x_p, V_y_p, V_v_x_p, V_v_y_p, V_F_MX, V_F_MY, V_F_bx, V_F_by, V_x_s, V_y_s, V_v_x_s,
     V_v_y_s, V_dx_sp, V_dy_sp, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
+    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0},
     {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0},
     {"R", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.01059, AMBEX_POSITIVE, 0.0},
     {"r", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00741, AMBEX_POSITIVE, 0.0},
@@ -27,6 +29,15 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0},
     {"dent_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0002, AMBEX_AT_LEAST, 0.0},
     {"dent_phase", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
+    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect1_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
+    {"defect1_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
+    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect2_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
+    {"defect2_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
+    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect3_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
+    {"defect3_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
     {"shaft_speed", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rpm", 1800.0, AMBEX_AT_LEAST, 0.0},
     {"F_u", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N", 0.0, AMBEX_ANY, 0.0},
     {"h_max", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "s", 5e-06, AMBEX_POSITIVE, 0.0},
@@ -38,6 +49,7 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"f_BPFO", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
     {"f_BSF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
     {"f_FTF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
+    {"f_2BSF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
     {"dent_depth", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
     {"dent_arc", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
     {"x_p", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
@@ -64,10 +76,17 @@ static const AmbexVariable variables[N_VARIABLES] = {
 static AmbexPlantValues plant_values(const double *v)
 {
     AmbexPlantValues p;
+    int k;
+    p.bearing = (int)v[V_bearing];
     p.n_balls = (int)v[V_n_balls];
     p.R = v[V_R]; p.r = v[V_r]; p.d_b = v[V_d_b]; p.D = v[V_D]; p.alpha = v[V_alpha]; p.K_b = v[V_K_b];
     p.r_0 = v[V_r_0]; p.m_s = v[V_m_s]; p.c_s = v[V_c_s]; p.g = v[V_g]; p.dent_length = v[V_dent_length];
     p.dent_phase = v[V_dent_phase]; p.shaft_speed = v[V_shaft_speed]; p.F_u = v[V_F_u];
+    for (k = 0; k < AMBEX_DEFECT_SLOTS; ++k) { /* the slots' variables are consecutive: kind, length, angle */
+        p.defect_kind[k] = (int)v[V_defect1_kind + 3 * k];
+        p.defect_length[k] = v[V_defect1_length + 3 * k];
+        p.defect_angle[k] = v[V_defect1_angle + 3 * k];
+    }
     p.m_p = 2.0;    /* PLANT_DEFAULTS */
     p.K_p = 1.5e7;
     p.c_p = 3000.0;

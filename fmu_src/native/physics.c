@@ -109,6 +109,15 @@ void ambex_contact_forces(double t, double dx, double dy, AmbexBearing *b, doubl
         const AmbexDefect *d = &b->defects[k];
         double centre = d->phase_rad;
         double offset0;
+        if (d->kind == AMBEX_BALL) { /* on ball 1, spinning: it meets the outer race at spin 0, the inner at pi */
+            const double spin = d->phase_rad + b->ball_spin_rad_s * t;
+            const double outer = ambex_clearance_increment(ambex_wrap_angle(spin), d->depth_m, d->arc_rad);
+            const double inner = ambex_clearance_increment(ambex_wrap_angle(spin - AMBEX_PI), d->depth_m, d->arc_rad);
+            const double inc = inner > outer ? inner : outer; /* Python's max(outer, inner) */
+            if (inc > extra[0])
+                extra[0] = inc;
+            continue;
+        }
         if (d->kind == AMBEX_INNER_RACE)  /* the dent turns with the shaft */
             centre += b->shaft_speed_rad_s * t;
         offset0 = ambex_wrap_angle(omega_c_t - centre);

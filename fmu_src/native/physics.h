@@ -19,7 +19,7 @@
 #define AMBEX_MAX_DEFECTS 8
 
 /* Where a localized defect sits (ambex_model.parameters.DefectKind). */
-typedef enum { AMBEX_INNER_RACE = 0, AMBEX_OUTER_RACE = 1 } AmbexDefectKind;
+typedef enum { AMBEX_INNER_RACE = 0, AMBEX_OUTER_RACE = 1, AMBEX_BALL = 2 } AmbexDefectKind;
 
 /* One row of the defect table (a row of dynamics.pack_plant's defects): a half-sine clearance bump. */
 typedef struct {
@@ -36,6 +36,7 @@ typedef struct {
     double radial_clearance_m;  /* r_0 */
     double shaft_speed_rad_s;   /* omega_s */
     double cage_speed_rad_s;    /* omega_c, eq. (3) */
+    double ball_spin_rad_s;     /* omega_b = omega_c R / r_b (kinematics.ball_spin_speed) */
     int n_defects;
     AmbexDefect defects[AMBEX_MAX_DEFECTS];
     /* per ball: fixed spacing 2 pi (i-1)/N of eq. (2), its cos and sin, and scratch for Delta d */

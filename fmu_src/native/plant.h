@@ -8,11 +8,21 @@
 #include "ambex_fmi2.h"
 #include "physics.h"
 
+/* Defect slots besides the inner-race dent (ambex_model.parameters.N_DEFECT_SLOTS). */
+#define AMBEX_DEFECT_SLOTS 3
+
 /* The bearing's named parameters, read from an instance's values. */
 typedef struct {
+    int bearing;
     int n_balls;
     double R, r, d_b, D, alpha, K_b, r_0, m_s, c_s, m_p, K_p, c_p, g, dent_length, dent_phase, shaft_speed, F_u;
+    int defect_kind[AMBEX_DEFECT_SLOTS];
+    double defect_length[AMBEX_DEFECT_SLOTS], defect_angle[AMBEX_DEFECT_SLOTS];
 } AmbexPlantValues;
+
+/* The values with the bearing preset applied (presets.with_preset): the preset's value for each of its
+ * parameters left at its start value. 0, or -1 if `bearing` names no preset. */
+int ambex_plant_apply_preset(AmbexPlantValues *v);
 
 /* What the equations read, owned by the instance (inst->data). */
 typedef struct {
@@ -25,8 +35,8 @@ typedef struct {
  * inst->data; fmi2Error with the message naming the first parameter out of range. */
 fmi2Status ambex_plant_pack(AmbexInstance *inst, const AmbexPlantValues *v);
 
-/* The calculated parameters f_r, f_BPFI, f_BPFO, f_BSF, f_FTF, dent_depth, dent_arc (in this order);
- * NaN where the values admit none. */
-void ambex_plant_characteristics(const AmbexPlantValues *v, double out[7]);
+/* The calculated parameters f_r, f_BPFI, f_BPFO, f_BSF, f_FTF, f_2BSF, dent_depth, dent_arc (in this order),
+ * preset applied; NaN where the values admit none. */
+void ambex_plant_characteristics(const AmbexPlantValues *v, double out[8]);
 
 #endif
