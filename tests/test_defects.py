@@ -229,3 +229,13 @@ def test_native_preset_table_is_the_python_one():
         p = PRESETS[int(number)]
         assert int(n_balls) == p["n_balls"]
         assert [float(x) for x in values.split(",")] == [float(p[k]) for k in names]
+
+
+@pytest.mark.parametrize("path, label", [
+    ("cwru/IR007_0.mat", "inner race"), ("x/OR007@6_1.mat", "outer race"), ("x/B021_0.mat", "ball"),
+    ("x/97_Normal_0.mat", "none"), ("ball/118_0.mat", "ball"), ("outer_race/158_1.mat", "outer race"),
+    ("x/118_0.mat", None)])
+def test_labels_from_the_file_or_folder_name(path, label):
+    from pathlib import Path
+
+    assert diagnose_cmd._label_from_name(Path(path)) == label

@@ -45,9 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     paper.add_arguments(p)
     p.set_defaults(handler=paper.run)
 
-    p = sub.add_parser("diagnose", help="envelope analysis and fault classification of a results CSV or .mat record",
-                       description="Envelope spectrum, fault-frequency families and a classification (inner race, "
-                                   "outer race, ball, none) of one vibration signal.")
+    p = sub.add_parser("diagnose", help="bearing fault classification of results CSVs or .mat records (files or "
+                                        "folders; a confusion table for labelled ones)",
+                       description="Shaft speed from the signal, pre-whitened squared envelope spectrum, "
+                                   "fault-frequency families and a classification (inner race, outer race, ball, "
+                                   "none) of each record; for several records, a confusion table against their "
+                                   "labels.")
     from .bearing import diagnose_cmd
     diagnose_cmd.add_arguments(p)
     p.set_defaults(handler=diagnose_cmd.run)

@@ -5,8 +5,15 @@ A small, self-contained signal-processing module in the style of
 metres, radians) and return arrays or plain dataclasses.  Nothing here knows
 about FMI or the simulation; the same code runs on simulated pedestal
 acceleration and on measured vibration (e.g. the CWRU bearing data set).
+The bearing kinematics come from :mod:`ambex_model.kinematics`, the one
+implementation the FMUs use too (a pure module).
 
-Processing chain used by :func:`diagnose`
+:func:`diagnose_record` is the method applied to every record alike (see
+its Notes): the shaft speed from the signal (:func:`estimate_shaft_speed`),
+cepstral pre-whitening (:func:`cepstral_prewhiten`), the squared envelope
+spectrum of the whole band, the chain below from step 3, one threshold.
+
+Processing chain used by :func:`diagnose` (the classic analysis)
 -----------------------------------------
 1. Optional band-pass (zero-phase Butterworth).  By default the band is
    chosen automatically by :func:`select_band`: among a small set of
@@ -22,7 +29,7 @@ Processing chain used by :func:`diagnose`
    dB and a per-candidate fault indicator (:func:`analyse_families`).
 4. A threshold rule turns the indicators into a classification.
 
-Fault frequencies (:func:`fault_frequencies`) use the standard kinematic
+Fault frequencies (:func:`ambex_model.kinematics.fault_frequencies`) use the standard kinematic
 formulas for a stationary outer race (f_r = shaft frequency, d = ball
 diameter, D = pitch diameter, a = contact angle, N = number of balls)::
 
