@@ -174,13 +174,15 @@ def test_simulated_cwru_conditions_are_diagnosed_right(tmp_path):
 SHARED = {"106_1.mat": "inner race", "3001_0.mat": "inner race", "130at6_0.mat": "outer race",
           "158_1.mat": "outer race", "118_0.mat": "ball", "222_0.mat": "ball", "3005_0.mat": "ball",
           "97_Normal_0.mat": "none"}
+# Run and expected to fail (strict: a pass is reported, so that this list is kept true): the one method
+# reports none for these two (README, "Real records").
 KNOWN_MISSES = {"3001_0.mat", "118_0.mat"}
 
 
-@pytest.mark.parametrize("name", sorted(SHARED))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
+    strict=True, reason="not found by the one method (see the README's confusion table)")) if n in KNOWN_MISSES
+    else n for n in sorted(SHARED)])
 def test_shared_cwru_record_classified_right(name):
-    if name in KNOWN_MISSES:
-        pytest.xfail("not found by the one method (see the README's confusion table)")
     m = dg.load_cwru_mat(cwru_file(name))
     fs = 48_000.0 if "Normal" in name else 12_000.0
     r = dg.diagnose_record(m["DE"], fs, "6205", (m["rpm"] or 1797.0) / 60)
