@@ -31,9 +31,9 @@ FS = 20_000.0
 FR = 30.0
 
 
-# The synthetic signal below rings at one resonance in white noise: cepstral pre-whitening, the first step of
-# the record method, flattens exactly that resonance, so these CLI tests ask for the classic envelope
-# analysis of the most impulsive band (--band auto), which finds it.
+# The synthetic signal below repeats bursts at one resonance exactly periodically in white noise; after
+# cepstral pre-whitening, the first step of the record method, its fault family does not stand out (5 dB),
+# so these CLI tests ask for the classic envelope analysis of the most impulsive band (--band auto).
 CLASSIC = ["--band", "auto"]
 
 
