@@ -21,7 +21,6 @@ from ambex_model.parameters import DEFECT_SLOT_NAMES, PLANT_DEFAULTS as D0, plan
 # The plant parameters this FMU owns; the pedestal's (m_p, K_p, c_p) belong to the Pedestal FMU.
 OWN = ("bearing", "n_balls", "R", "r", "d_b", "D", "alpha", "K_b", "r_0", "m_s", "c_s", "g", "dent_length",
        "dent_phase", *DEFECT_SLOT_NAMES, "shaft_speed", "F_u")
-MOTION = ("x_p", "y_p", "v_x_p", "v_y_p")
 
 
 class Bearing(Fmi2Slave):

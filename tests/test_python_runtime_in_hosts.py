@@ -24,7 +24,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 from fmi2_c_host import build_host, python_env, run_host, script, unpack  # noqa: E402
-from fmu_factory import build_test_fmu  # noqa: E402
+from fmu_factory import THREAD_STATE_PROBE, build_test_fmu  # noqa: E402
 from venvs import make_venv  # noqa: E402
 
 from ambex.fmubuild.shim import compile_shim, default_libpython  # noqa: E402
@@ -82,28 +82,6 @@ def test_c_host_unloads_the_fmus_in_any_order(host, paper_system, ambex_rms, ord
     assert rms > 1.0  # m/s^2: the dent excites the pedestal (not a run of zeros)
 
 
-THREAD_STATE_PROBE = '''
-import ctypes
-
-from ambex_fmukit import Fmi2Slave
-
-_api = ctypes.pythonapi
-_api.PyThreadState_Get.restype = ctypes.c_void_p
-_api.PyThreadState_GetID.restype = ctypes.c_uint64
-_api.PyThreadState_GetID.argtypes = [ctypes.c_void_p]
-
-
-class ThreadStateProbe(Fmi2Slave):
-    model_description = "Test FMU: reports the Python thread state its calls run in"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.output("thread_state_id", "PyThreadState_GetID of the state running this call", "1",
-                    getter=lambda: float(_api.PyThreadState_GetID(_api.PyThreadState_Get())))
-
-    def step(self, t, h):
-        pass
-'''
 PROBE_STEPS = 40
 
 
@@ -112,30 +90,39 @@ def probe_fmu(tmp_path_factory):
     return build_test_fmu(THREAD_STATE_PROBE, "ThreadStateProbe", tmp_path_factory.mktemp("probe"))
 
 
-def _probe_ids(host, probe_fmu, where: Path, threaded: bool, per_call: bool) -> tuple[int, int]:
+def _probe(host, probe_fmu, where: Path, threads: int, per_call: bool) -> dict[str, tuple[float, int]]:
+    """{output: (rms, distinct values)} of the probe over PROBE_STEPS steps run in `threads` host threads."""
     fmu = unpack("ThreadStateProbe", probe_fmu, where)
     if per_call:
         compile_shim(fmu.unzip_dir / "binaries/linux64/ThreadStateProbe.so", default_libpython(),
                      per_call_thread_state=True)
-    run = run_host(host, script([fmu], record=["ThreadStateProbe.thread_state_id"], stop_time=PROBE_STEPS * 0.1,
-                                step_size=0.1, threaded=threaded), python_env())
+    outputs = ["thread_state_id", "thread_states_alive"]
+    run = run_host(host, script([fmu], record=[f"ThreadStateProbe.{name}" for name in outputs],
+                                stop_time=PROBE_STEPS * 0.1, step_size=0.1, threads=threads), python_env())
     assert run.returncode == 0, run.stdout + run.stderr
-    [(_, distinct)] = run.records().values()
-    samples = int(run.stdout.split("samples ")[1].split()[0])
-    return distinct, samples
+    assert f"samples {PROBE_STEPS}" in run.stdout
+    records = run.records()
+    return {name: records[("ThreadStateProbe", fmu.vr[name])] for name in outputs}
 
 
-@pytest.mark.parametrize("threaded", [False, True], ids=["main-thread", "second-thread"])
-def test_one_python_thread_state_per_host_thread(host, probe_fmu, tmp_path, threaded):
-    distinct, samples = _probe_ids(host, probe_fmu, tmp_path, threaded, per_call=False)
-    assert samples == PROBE_STEPS
-    assert distinct == 1  # every getReal of every step ran in the same thread state
+@pytest.mark.parametrize("threads", [0, 1], ids=["main-thread", "second-thread"])
+def test_one_python_thread_state_per_host_thread(host, probe_fmu, tmp_path, threads):
+    got = _probe(host, probe_fmu, tmp_path, threads, per_call=False)
+    assert got["thread_state_id"][1] == 1  # every getReal of every step ran in the same thread state
+    # The interpreter's states: the initializing (main) thread's, and the stepping thread's if another.
+    assert got["thread_states_alive"] == (1.0 + threads, 1)
+
+
+def test_states_of_exited_host_threads_are_deleted(host, probe_fmu, tmp_path):
+    got = _probe(host, probe_fmu, tmp_path, 10, per_call=False)
+    assert got["thread_state_id"][1] == 10  # one state per host thread
+    assert got["thread_states_alive"] == (2.0, 1)  # main + the running thread: the exited ones are gone
 
 
 def test_per_call_thread_states_are_what_the_shim_removes(host, probe_fmu, tmp_path):
     # pythonfmu's own Ensure/Release in a host thread without a Python thread state: a new one each call.
-    distinct, samples = _probe_ids(host, probe_fmu, tmp_path, threaded=True, per_call=True)
-    assert distinct == samples == PROBE_STEPS
+    got = _probe(host, probe_fmu, tmp_path, 1, per_call=True)
+    assert got["thread_state_id"][1] == PROBE_STEPS
 
 
 # --------------------------------------------------------------------------------------------- bad environments
@@ -311,3 +298,46 @@ def test_without_numba_instantiate_warns_and_the_description_says_so(fmu_paths, 
     warning = [i for i, line in enumerate(lines) if line.startswith("[WARNING]") and "numba>=" in line]
     assert warning and warning[0] < lines.index("INSTANTIATED")  # logged during fmi2Instantiate
     assert "plain Python" in lines[warning[0]] and lines[-1] == "STEPPED"
+
+
+GRAVITY_PROBE = '''
+from ambex_fmukit import Fmi2Slave
+from ambex_model.parameters import PLANT_DEFAULTS
+
+
+class {name}(Fmi2Slave):
+    model_description = "Test FMU: the gravity its bundled physics package defines"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.output("g", "PLANT_DEFAULTS['g'] of the bundled ambex_model", "m/s2",
+                    getter=lambda: PLANT_DEFAULTS["g"])
+
+    def step(self, t, h):
+        pass
+'''
+
+
+def test_fmus_of_different_builds_keep_their_own_physics(open_fmu, tmp_path):
+    """Two builds whose physics differ (standard gravity, and a copy of the package on the Moon) in one
+    process: each FMU computes with its own. Sharing a package name, the second would get the first's."""
+    import shutil
+
+    import ambex_fmukit
+    import ambex_model
+    from ambex_model.parameters import STANDARD_GRAVITY
+
+    moon = tmp_path / "moon" / "ambex_model"
+    shutil.copytree(Path(ambex_model.__file__).parent, moon, ignore=shutil.ignore_patterns("__pycache__"))
+    parameters = moon / "parameters.py"
+    text = parameters.read_text()
+    assert text.count('"g": STANDARD_GRAVITY,') == 1
+    parameters.write_text(text.replace('"g": STANDARD_GRAVITY,', '"g": 1.62,'))  # m/s2 on the Moon
+    kit = Path(ambex_fmukit.__file__).parent
+    earth = build_test_fmu(GRAVITY_PROBE.format(name="EarthProbe"), "EarthProbe", tmp_path / "earth")
+    lunar = build_test_fmu(GRAVITY_PROBE.format(name="MoonProbe"), "MoonProbe", tmp_path / "lunar",
+                           packages=[moon, kit])
+    first, second = open_fmu(earth), open_fmu(lunar)
+    assert first.get("g") == STANDARD_GRAVITY == 9.81
+    assert second.get("g") == 1.62
+    assert open_fmu(earth).get("g") == STANDARD_GRAVITY  # and the first build is still itself

@@ -27,11 +27,15 @@ static fmi2Status step(AmbexInstance *inst, double t, double h)
     return fmi2OK;
 }
 
-/* i = i_bias from t_on on, if enabled; 0 otherwise */
+/* Communication points are t0 + k h in floating point: a point meant to be t_on may land an ulp or two below
+ * it (ambex_model.amb.SWITCH_ON_TOLERANCE_S). */
+#define SWITCH_ON_TOLERANCE_S 1e-12
+
+/* i = i_bias from t_on on, if enabled; 0 otherwise (ambex_model.amb.bias_current) */
 static void calculate(AmbexInstance *inst)
 {
     double *v = inst->v;
-    const double i = (v[V_enabled] != 0.0 && inst->time >= v[V_t_on]) ? v[V_i_bias] : 0.0;
+    const double i = (v[V_enabled] != 0.0 && inst->time >= v[V_t_on] - SWITCH_ON_TOLERANCE_S) ? v[V_i_bias] : 0.0;
     v[V_i1] = i;
     v[V_i2] = i;
 }
