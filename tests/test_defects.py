@@ -175,8 +175,8 @@ SHARED = {"106_1.mat": "inner race", "3001_0.mat": "inner race", "130at6_0.mat":
           "158_1.mat": "outer race", "118_0.mat": "ball", "222_0.mat": "ball", "3005_0.mat": "ball",
           "97_Normal_0.mat": "none"}
 # Run and expected to fail (strict: a pass is reported, so that this list is kept true): the one method
-# reports none for these two (README, "Real records").
-KNOWN_MISSES = {"3001_0.mat", "118_0.mat"}
+# reports outer race for 118 (README, "Real records"): its ball family stands out in no variant studied.
+KNOWN_MISSES = {"118_0.mat"}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
@@ -187,6 +187,36 @@ def test_shared_cwru_record_classified_right(name):
     fs = 48_000.0 if "Normal" in name else 12_000.0
     r = dg.diagnose_record(m["DE"], fs, "6205", (m["rpm"] or 1797.0) / 60)
     assert r.classification == SHARED[name], r.diagnosis.indicators
+
+
+def test_kurtosis_of_gaussian_noise_and_of_a_sine():
+    # E x^4 / (E x^2)^2: 3 for a Gaussian (sampling scatter sqrt(24/n)); 3/8 / (1/2)^2 = 1.5 for a sine
+    n = 120_000
+    assert abs(dg.kurtosis(np.random.default_rng(3).standard_normal(n)) - 3.0) < 5 * math.sqrt(24 / n)
+    assert dg.kurtosis(np.sin(2 * np.pi * 7 * np.arange(n) / n)) == pytest.approx(1.5, rel=1e-9)
+
+
+def test_3001_is_not_impulsive_and_shows_bpfi_with_shaft_sidebands_in_the_kurtogram_band():
+    """The 0.028 in inner-race record: excess kurtosis below 1, so it is analysed in the selected band
+    without whitening; its first two BPFI harmonics lie where the kinematics put them (within the 1 %
+    slip and one bin) and 2 x BPFI carries both f_r sidebands above the threshold."""
+    m = dg.load_cwru_mat(cwru_file("3001_0.mat"))
+    r = dg.diagnose_record(m["DE"], 12_000.0, "6205", 1797.0 / 60)
+    assert r.kurtosis < dg.IMPULSIVE_KURTOSIS and r.method == "kurtogram band"
+    d = r.diagnosis
+    bpfi = 5.4152 * d.frequencies.shaft_hz  # the CWRU multiplier (shared/data/cwru/README.md)
+    for k in (1, 2):
+        ln = d.line("inner race", f"{k}xBPFI")
+        assert abs(ln.found_hz - k * bpfi) <= 0.01 * k * bpfi + d.resolution_hz and ln.snr_db > dg.RECORD_THRESHOLD_DB
+    for label in ("2xBPFI-fr", "2xBPFI+fr"):
+        assert d.line("inner race", label).snr_db > dg.RECORD_THRESHOLD_DB
+
+
+def test_impulsive_records_are_prewhitened():
+    m = dg.load_cwru_mat(cwru_file("222_0.mat"))
+    r = dg.diagnose_record(m["DE"], 12_000.0, "6205", m["rpm"] / 60)
+    assert r.kurtosis >= dg.IMPULSIVE_KURTOSIS and r.method == "pre-whitened full band"
+    assert r.classification == "ball"
 
 
 @pytest.mark.parametrize("name", ["106_1.mat", "118_0.mat", "130at6_0.mat", "222_0.mat", "97_Normal_0.mat"])

@@ -9,9 +9,11 @@ The bearing kinematics come from :mod:`ambex_model.kinematics`, the one
 implementation the FMUs use too (a pure module).
 
 :func:`diagnose_record` is the method applied to every record alike (see
-its Notes): the shaft speed from the signal (:func:`estimate_shaft_speed`),
-cepstral pre-whitening (:func:`cepstral_prewhiten`), the squared envelope
-spectrum of the whole band, the chain below from step 3, one threshold.
+its Notes): the shaft speed from the signal (:func:`estimate_shaft_speed`);
+for an impulsive record (kurtosis >= 4) cepstral pre-whitening
+(:func:`cepstral_prewhiten`) and the squared envelope spectrum of the whole
+band, otherwise the squared envelope of the band :func:`select_band` picks;
+the chain below from step 3, one threshold.
 
 Processing chain used by :func:`diagnose` (the classic analysis)
 -----------------------------------------
@@ -81,6 +83,7 @@ __all__ = [
     "estimate_shaft_speed",
     "SpeedEstimate",
     "diagnose_record",
+    "kurtosis",
     "RecordDiagnosis",
     "CANDIDATES",
 ]
@@ -851,15 +854,39 @@ def cepstral_prewhiten(x: np.ndarray) -> np.ndarray:
 
 #: Decision threshold of :func:`diagnose_record`, dB (see its Notes).
 RECORD_THRESHOLD_DB = 11.0
+#: Kurtosis (4th standardised moment; 3 for Gaussian noise) from which :func:`diagnose_record` treats a
+#: record as impulsive and pre-whitens it (see its Notes).
+IMPULSIVE_KURTOSIS = 4.0
+
+
+def kurtosis(x: np.ndarray) -> float:
+    """Kurtosis E[(x - mean)^4] / E[(x - mean)^2]^2 of a signal (dimensionless; 3 for Gaussian noise)."""
+    xc = np.asarray(x, dtype=float).ravel()
+    xc = xc - xc.mean()
+    m2 = float(np.mean(xc * xc))
+    return float(np.mean(xc ** 4) / m2 ** 2) if m2 > 0 else float("nan")
 
 
 @dataclass
 class RecordDiagnosis:
-    """Result of :func:`diagnose_record`: the diagnosis and the speed it used."""
+    """Result of :func:`diagnose_record`: the diagnosis, the speed it used and which analysis was applied.
+
+    Attributes
+    ----------
+    diagnosis : Diagnosis
+    speed : SpeedEstimate or None
+    speed_source : str
+    kurtosis : float
+        Kurtosis of the record (:func:`kurtosis`, dimensionless).
+    method : str
+        "pre-whitened full band" (impulsive record) or "kurtogram band" (not impulsive).
+    """
 
     diagnosis: Diagnosis
     speed: SpeedEstimate | None
     speed_source: str
+    kurtosis: float = float("nan")
+    method: str = ""
 
     @property
     def classification(self) -> str:
@@ -873,7 +900,7 @@ def diagnose_record(
     shaft_hz: float | None = None,
     speed_is_exact: bool = False,
 ) -> RecordDiagnosis:
-    """The diagnosis ambex applies to every record, measured or simulated: one method, one threshold.
+    """The diagnosis ambex applies to every record, measured or simulated: one method, one set of thresholds.
 
     Parameters
     ----------
@@ -898,17 +925,27 @@ def diagnose_record(
     1. Speed (:func:`estimate_shaft_speed`): the shaft harmonics of the record, searched within +-5 % of
        an approximate speed, refined to a fraction of a bin. If fewer than three harmonics stand out, the
        approximate speed is used as given.
-    2. Cepstral pre-whitening (:func:`cepstral_prewhiten`) of the whole record.
-    3. Squared envelope spectrum of the whole band (no band-pass): after pre-whitening the band that
-       carries the impacts need not be chosen, and the squared envelope keeps their repetition rate as
-       lines (Randall & Antoni, MSSP 25, 2011, sec. 5; Borghesani et al. 2013).
-    4. The families of :func:`analyse_families` (3 harmonics; the ball at BSF and at 2 BSF with FTF
-       sidebands) with the default slip tolerance of 1 %, and the strongest fault family if its indicator
-       reaches RECORD_THRESHOLD_DB = 11 dB, else "none". Whitened noise is white, so the indicators of a
-       healthy record depend only on the number of bins searched, not on the machine. Measured on white
-       noise (16 seeds, 10 s at 12 kHz, 6205 at 1796 rpm) the largest fault indicator averages 7.5 dB,
-       its 95th percentile is 8.8 dB and the largest seen 9.1 dB; 11 dB leaves about 2 dB above that. On
-       the CWRU baseline record 97 the largest fault indicator is 7.8 dB.
+    2. Which envelope: by the record's kurtosis (:func:`kurtosis`; 3 for Gaussian noise).
+
+       * Impulsive record (kurtosis >= IMPULSIVE_KURTOSIS = 4, i.e. excess kurtosis >= 1): cepstral
+         pre-whitening (:func:`cepstral_prewhiten`) and the squared envelope of the whole band
+         (Randall & Antoni, MSSP 25, 2011, sec. 5; Borghesani et al., MSSP 36, 2013). Whitening removes
+         the shaft lines and the deterministic vibration a healthy bearing makes too (varying compliance
+         at BPFO) and keeps impacts whose timing jitters with slip.
+       * Not impulsive (kurtosis < 4): the squared envelope of the band that :func:`select_band` picks
+         (largest spectral kurtosis, lower edge above the fault families) on the record as it is. Here the
+         fault shows as a steady modulation of the band's carrier rather than as separate impacts, and
+         whitening sets those modulation lines to the level of the noise (CWRU 3001, inner race 0.028 in,
+         kurtosis 3.4: BPFI 17 dB in the band, 7.5 dB after whitening).
+
+       The sampling scatter of the kurtosis of Gaussian noise is sqrt(24 / n), 0.014 for 10 s at 12 kHz,
+       so noise stays far below 4.
+    3. The families of :func:`analyse_families` (3 harmonics; the ball at BSF and at 2 BSF with FTF
+       sidebands) with the default slip tolerance of 1 %, and the strongest fault family if its
+       harmonics' indicator reaches RECORD_THRESHOLD_DB = 11 dB, else "none". Measured on noise (see
+       scripts/study_record_methods.py): white noise after whitening, largest fault indicator 9.1 dB in
+       16 seeds (7.5 dB on average); white noise in the selected band, squared envelope, largest
+       in 30 seeds (8.4 dB; 7.4 dB on average); the CWRU baseline record 97 (kurtosis 2.8) 7.5 dB.
     """
     geo = BEARINGS[geometry] if isinstance(geometry, str) else geometry
     x = np.asarray(x, dtype=float).ravel()
@@ -924,8 +961,14 @@ def diagnose_record(
         else:
             raise ValueError("the shaft speed cannot be estimated (fewer than 3 shaft harmonics stand out): "
                              "give an approximate speed")
-    d = diagnose(x, fs, f_r, geo, band=None, squared=True, prewhiten=True, threshold_db=RECORD_THRESHOLD_DB)
-    return RecordDiagnosis(d, speed, source)
+    k = kurtosis(x)
+    if k >= IMPULSIVE_KURTOSIS:
+        method = "pre-whitened full band"
+        d = diagnose(x, fs, f_r, geo, band=None, squared=True, prewhiten=True, threshold_db=RECORD_THRESHOLD_DB)
+    else:
+        method = "kurtogram band"
+        d = diagnose(x, fs, f_r, geo, band="auto", squared=True, threshold_db=RECORD_THRESHOLD_DB)
+    return RecordDiagnosis(d, speed, source, k, method)
 
 
 # --------------------------------------------------------------------------

@@ -78,7 +78,7 @@ def write_labels(out_dir: Path) -> Path:
 
 
 def figure(sim_dir: Path, cwru_dir: Path, path: Path) -> Path:
-    """Squared envelope spectra (after cepstral pre-whitening) of the simulated and the real record per kind."""
+    """Squared envelope spectra of the simulated and the real record per kind, as :func:`diagnose_record` takes them."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -104,13 +104,13 @@ def figure(sim_dir: Path, cwru_dir: Path, path: Path) -> Path:
                                   (ff.ball_pass_hz, "tab:purple", "2 BSF")):
                 for k in (1, 2, 3):
                     ax.axvline(k * f, color=color, ls="--", lw=0.7, alpha=0.6, label=lab if k == 1 else None)
-            ax.set_title(f"{title} -> {d.classification}", fontsize=9)
+            ax.set_title(f"{title} ({r.method}) -> {d.classification}", fontsize=9)
             ax.set_yscale("log")
             if row == 0 and col == 0:
                 ax.legend(fontsize=7, loc="upper right")
     for ax in axes[-1]:
         ax.set_xlabel("Frequency [Hz]")
-    fig.supylabel("squared envelope / median (pre-whitened)")
+    fig.supylabel("squared envelope / median")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

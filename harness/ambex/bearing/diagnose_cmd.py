@@ -2,8 +2,9 @@
 
 FILE is a results CSV written by the harness (a ``time`` column in s plus
 signal columns), a CWRU-style ``.mat`` file, or a folder of them.  The
-analysis is :func:`ambex.diagnosis.diagnose_record` (speed from the signal,
-cepstral pre-whitening, squared envelope spectrum, fault families, one
+analysis is :func:`ambex.diagnosis.diagnose_record` (speed from the signal;
+impulsive records cepstrally pre-whitened, the others band-passed in the
+kurtogram's band; squared envelope spectrum, fault families, one
 threshold) for every record alike; ``--band``/``--squared`` switch to the
 classic envelope analysis of :func:`ambex.diagnosis.diagnose` for
 exploration.  One file: a table, optionally JSON and a PNG plot.  Several
@@ -411,7 +412,8 @@ def _analyse(args, path: Path):
         est = "used as exact"
     meta["rpm_used"] = 60.0 * d.frequencies.shaft_hz
     meta["speed_source"] = record.speed_source
-    meta["method"] = "classic envelope" if classic else "cepstral pre-whitening + squared envelope"
+    meta["method"] = ("classic envelope" if classic
+                      else f"{record.method} (kurtosis {record.kurtosis:.2f}), squared envelope")
     meta["speed_line"] = f"{meta['rpm_used']:.1f} rpm ({d.frequencies.shaft_hz:.3f} Hz): {given}; {est}"
     return d, meta, geo, bearing
 

@@ -1,0 +1,242 @@
+"""Study behind the choice of :func:`ambex.diagnosis.diagnose_record`: indicators of every variant on every record.
+
+Run: python scripts/study_record_methods.py [CWRU_DIR] [SIM_CACHE_DIR]
+Prints, per variant, each record's fault indicators (dB) and the worst-case margin over the shared CWRU
+records, the simulated CWRU cases and noise-only signals. No asserts: this is the measurement the method in
+diagnosis.py was chosen from.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+from ambex import diagnosis as dg
+
+CWRU = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("AMBEX_CWRU_DIR", "../shared/data/cwru"))
+CACHE = Path(sys.argv[2] if len(sys.argv) > 2 else "/tmp/i11")
+LABELS = {"106_1": "inner race", "3001_0": "inner race", "130at6_0": "outer race", "158_1": "outer race",
+          "118_0": "ball", "222_0": "ball", "3005_0": "ball", "97_Normal_0": "none"}
+SIM = {"healthy": "none", "inner": "inner race", "outer_6": "outer race", "outer_12": "outer race", "ball": "ball"}
+FAULTS = dg.CANDIDATES
+
+
+def signals():
+    for stem, lab in LABELS.items():
+        m = dg.load_cwru_mat(CWRU / f"{stem}.mat")
+        fs = 48_000.0 if "Normal" in stem else 12_000.0
+        sp = dg.estimate_shaft_speed(m["DE"], fs, approx_hz=(m["rpm"] or 1797.0) / 60)
+        yield stem, lab, m["DE"], fs, sp.shaft_hz
+    for case, lab in SIM.items():
+        p = CACHE / f"sim_{case}.npy"
+        if p.exists():
+            yield "sim_" + case, lab, np.load(p), 12_000.0, 1797.0 / 60
+    rng = np.random.default_rng(1)
+    for k in range(12):
+        yield f"white{k}", "none", rng.standard_normal(120_000), 12_000.0, 1796.0 / 60
+    for k in range(6):  # coloured noise: a resonance and shaft lines, what a healthy machine adds
+        n = 120_000
+        t = np.arange(n) / 12_000.0
+        x = np.convolve(rng.standard_normal(n), np.exp(-t[:400] * 600) * np.sin(2 * np.pi * 3000 * t[:400]), "same")
+        x += sum(0.5 / k * np.sin(2 * np.pi * k * 29.93 * t + k) for k in range(1, 12))
+        yield f"colour{k}", "none", x, 12_000.0, 1796.0 / 60
+
+
+def indicators(freq, amp, ff, n_harmonics=3):
+    c = dg.analyse_families(freq, amp, ff, n_harmonics=n_harmonics)
+    out = {}
+    for name in FAULTS:
+        cand = c[name]
+        h = cand.indicator_db
+        sb = cand.sideband_db
+        if name == "ball":
+            lines = [ln for ln in cand.lines if "2BSF" in ln.label]
+            h2 = dg._mean_db([ln for ln in lines if ln.kind == "harmonic"])
+        else:
+            lines = cand.lines
+            h2 = h
+        allm = dg._mean_db(lines)
+        out[name] = {"h": h, "h2": h2, "sb": sb, "all": allm}
+    return out
+
+
+def ses(x, fs, band=None):
+    return dg.envelope_spectrum(x, fs, band=band, squared=True)
+
+
+VARIANTS = {}
+
+
+def variant(f):
+    VARIANTS[f.__name__] = f
+    return f
+
+
+@variant
+def pw_full(x, fs, ff):
+    return ses(dg.cepstral_prewhiten(x), fs)
+
+
+def fast_kurtogram(x: np.ndarray, fs: float, max_level: int = 6) -> list[tuple[float, float, float, float]]:
+    """Spectral kurtosis of every band of the 1/3-binary tree of the fast kurtogram (Antoni, MSSP 21, 2007).
+
+    Level 0 is the whole band 0 .. fs/2; level k (k = 1 .. `max_level`) splits it into 2^k bands of width
+    fs / 2^(k+1), and the intermediate level k + log2(3) - 1 (k = 1 .. `max_level` - 1) into 3 * 2^(k-1)
+    bands of width fs / (3 * 2^k). Each band's complex envelope is taken with an ideal (FFT-domain) filter at
+    its critical rate, the decimated output of the fast kurtogram's filter bank, and scored as in
+    :func:`spectral_kurtosis`: SK = E|c|^4 / (E|c|^2)^2 - 2 (0 for stationary Gaussian noise).
+
+    Parameters
+    ----------
+    x : array_like
+        Signal (any unit).
+    fs : float
+        Sampling rate, Hz.
+    max_level : int
+        Deepest binary level.
+
+    Returns
+    -------
+    list of (low_hz, high_hz, sk, level)
+        Every band of the tree with its spectral kurtosis (dimensionless) and its level.
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    spec = np.fft.rfft(x - x.mean())
+    nb = spec.size
+    out: list[tuple[float, float, float, float]] = []
+    splits = [(0.0, 1)] + [(float(k), 2 ** k) for k in range(1, max_level + 1)]
+    splits += [(k + math.log2(3.0) - 1.0, 3 * 2 ** (k - 1)) for k in range(1, max_level)]
+    for level, m in sorted(splits):
+        edges = np.rint(np.linspace(0, nb, m + 1)).astype(int)
+        for i0, i1 in zip(edges[:-1], edges[1:]):
+            if i1 - i0 < 16:
+                continue
+            c = np.fft.ifft(spec[i0:i1])
+            p = np.abs(c) ** 2
+            sk = float(np.mean(p * p) / np.mean(p) ** 2 - 2.0) if p.mean() > 0 else 0.0
+            out.append((0.5 * fs * i0 / nb, 0.5 * fs * i1 / nb, sk, level))
+    return out
+
+
+def kurtogram_band(x, fs, ff, max_level=5, min_bw=None):
+    kt = fast_kurtogram(x, fs, max_level=max_level)
+    bw_min = min_bw if min_bw is not None else 2.0 * (3 * ff.bpfi_hz + ff.shaft_hz)
+    ok = [b for b in kt if b[1] - b[0] >= bw_min]
+    return max(ok, key=lambda b: b[2])
+
+
+@variant
+def pw_fk(x, fs, ff):
+    w = dg.cepstral_prewhiten(x)
+    lo, hi, *_ = kurtogram_band(w, fs, ff)
+    return ses(w, fs, (lo, hi))
+
+
+@variant
+def pw_fk_any(x, fs, ff):
+    w = dg.cepstral_prewhiten(x)
+    lo, hi, *_ = kurtogram_band(w, fs, ff, max_level=6, min_bw=0.0)
+    return ses(w, fs, (lo, hi))
+
+
+HARMONICS = {"pw_full_6h": 6}
+
+
+@variant
+def pw_full_6h(x, fs, ff):  # the harmonic-sum idea: a longer comb (6 harmonics), same median floors
+    return ses(dg.cepstral_prewhiten(x), fs)
+
+
+@variant
+def pw_fk_guard(x, fs, ff):  # kurtogram band kept off the anti-aliasing edge (upper edge <= 0.9 fs/2)
+    w = dg.cepstral_prewhiten(x)
+    kt = [b for b in fast_kurtogram(w, fs, max_level=5)
+          if b[1] - b[0] >= 2.0 * (3 * ff.bpfi_hz + ff.shaft_hz) and b[1] <= 0.45 * fs]
+    lo, hi, *_ = max(kt, key=lambda b: b[2])
+    return ses(w, fs, (lo, hi))
+
+
+def median_whiten(x, fs, width_hz):
+    """Spectrum divided by its running median over `width_hz`: resonances flattened, lines kept."""
+    from scipy.ndimage import median_filter
+    spec = np.fft.rfft(x - x.mean())
+    mag = np.abs(spec)
+    width = max(3, int(width_hz * x.size / fs) | 1)
+    return np.fft.irfft(spec / np.maximum(median_filter(mag, size=width, mode="nearest"), 1e-300), n=x.size)
+
+
+@variant
+def medw_full(x, fs, ff):  # whitening against the smooth spectrum only (100 Hz running median)
+    return ses(median_whiten(x, fs, 100.0), fs)
+
+
+@variant
+def medw_fk(x, fs, ff):
+    w = median_whiten(x, fs, 100.0)
+    lo, hi, *_ = kurtogram_band(w, fs, ff)
+    return ses(w, fs, (lo, hi))
+
+
+@variant
+def raw_classic(x, fs, ff):  # the classic analysis: no whitening, select_band (edges >= 620 Hz), squared
+    band, _ = dg.select_band(x, fs, min_bandwidth_hz=2.4 * (3 * ff.bpfi_hz + ff.shaft_hz))
+    return ses(x, fs, band)
+
+
+@variant
+def kurt_switch(x, fs, ff):  # what diagnose_record does: by the record's kurtosis
+    return (pw_full if dg.kurtosis(x) >= dg.IMPULSIVE_KURTOSIS else raw_classic)(x, fs, ff)
+
+
+@variant
+def raw_fk(x, fs, ff):
+    lo, hi, *_ = kurtogram_band(x, fs, ff)
+    return ses(x, fs, (lo, hi))
+
+
+def main():
+    sel = sys.argv[3].split(",") if len(sys.argv) > 3 else list(VARIANTS)
+    rows = {}
+    for name, lab, x, fs, fr in signals():
+        ff = dg.fault_frequencies(dg.BEARINGS["6205"], fr)
+        rows[name] = (lab, {v: indicators(*VARIANTS[v](x, fs, ff), ff, HARMONICS.get(v, 3)) for v in sel})
+        r = rows[name][1]
+        xc = x - x.mean()
+        print(name, lab, f"kurt {np.mean(xc ** 4) / np.mean(xc ** 2) ** 2:5.2f}", " | ".join(
+            f"{v}: " + " ".join(f"{c[:2]}{r[v][c]['h']:5.1f}/{r[v][c]['sb']:5.1f}" for c in FAULTS) for v in sel),
+            flush=True)
+    for skip in ((), ("118_0", "3001_0")):
+        print("all records" if not skip else f"without {', '.join(skip)} (missed by every variant above)")
+        for v in sel:
+            for key in ("h", "all", "h2sb"):
+                summarise({n: r for n, r in rows.items() if n not in skip}, v, key)
+
+
+def score(ind, key):
+    if key == "h2sb":  # harmonics and sidebands: mean of the two means where a family has sidebands
+        return {c: (ind[c]["h"] if c == "outer race" else 0.5 * (ind[c]["h2"] + ind[c]["sb"])) for c in FAULTS}
+    return {c: ind[c][key] for c in FAULTS}
+
+
+def summarise(rows, v, key):
+    noise_max = max(max(score(r[v], key).values()) for n, (lab, r) in rows.items() if lab == "none")
+    lows, rivals = [], []
+    for n, (lab, r) in rows.items():
+        if lab == "none":
+            continue
+        s = score(r[v], key)
+        rival = max(s[c] for c in FAULTS if c != lab)
+        lows.append((s[lab], n))
+        rivals.append((s[lab] - rival, n))
+    lo = min(lows)
+    thr = 0.5 * (lo[0] + noise_max)
+    wrong = [n for (d, n) in rivals if d <= 0]
+    print(f"{v:10s} {key:5s} noise max {noise_max:5.1f}  lowest true {lo[0]:5.1f} ({lo[1]})  "
+          f"mid threshold {thr:5.1f} margin {lo[0] - thr:+5.1f}  worst rank gap {min(rivals)[0]:+5.1f} "
+          f"({min(rivals)[1]})  wrong rank: {wrong}")
+
+
+if __name__ == "__main__":
+    main()
