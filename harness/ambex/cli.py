@@ -47,8 +47,8 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("diagnose", help="bearing fault classification of results CSVs or .mat records (files or "
                                         "folders; a confusion table for labelled ones)",
-                       description="Shaft speed from the signal, squared envelope spectrum (impulsive records pre-whitened, "
-                                   "the others in the kurtogram's band), "
+                       description="Shaft speed from the signal, squared envelope spectrum (impulsive records "
+                                   "pre-whitened, the others in the kurtogram's band), "
                                    "fault-frequency families and a classification (inner race, outer race, ball, "
                                    "none) of each record; for several records, a confusion table against their "
                                    "labels.")
