@@ -1,6 +1,7 @@
 """Study behind the choice of :func:`ambex.diagnosis.diagnose_record`: indicators of every variant on every record.
 
-Run: python scripts/study_record_methods.py [CWRU_DIR] [SIM_CACHE_DIR]
+Run: python scripts/study_record_methods.py [CWRU_DIR [SIM_CACHE_DIR [VARIANT,...]]]
+(the five simulated CWRU cases of ambex.bearing.cwru are simulated, ~10 s, or read from SIM_CACHE_DIR).
 Prints, per variant, each record's fault indicators (dB) and the worst-case margin over the shared CWRU
 records, the simulated CWRU cases and noise-only signals. No asserts: this is the measurement the method in
 diagnosis.py was chosen from.
@@ -14,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 from ambex import diagnosis as dg
+from ambex.bearing import cwru
 
 CWRU = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("AMBEX_CWRU_DIR", "../shared/data/cwru"))
-CACHE = Path(sys.argv[2] if len(sys.argv) > 2 else "/tmp/i11")
+CACHE = Path(sys.argv[2]) if len(sys.argv) > 2 else None  # optional folder to keep the simulated cases in
 LABELS = {"106_1": "inner race", "3001_0": "inner race", "130at6_0": "outer race", "158_1": "outer race",
           "118_0": "ball", "222_0": "ball", "3005_0": "ball", "97_Normal_0": "none"}
 SIM = {"healthy": "none", "inner": "inner race", "outer_6": "outer race", "outer_12": "outer race", "ball": "ball"}
@@ -30,9 +32,14 @@ def signals():
         sp = dg.estimate_shaft_speed(m["DE"], fs, approx_hz=(m["rpm"] or 1797.0) / 60)
         yield stem, lab, m["DE"], fs, sp.shaft_hz
     for case, lab in SIM.items():
-        p = CACHE / f"sim_{case}.npy"
-        if p.exists():
-            yield "sim_" + case, lab, np.load(p), 12_000.0, 1797.0 / 60
+        p = CACHE / f"sim_{case}.npy" if CACHE else None
+        if p is not None and p.exists():
+            a = np.load(p)
+        else:
+            a = cwru.simulate(case, 2.0)[1]  # what tests/test_defects.py diagnoses (seed 0)
+            if p is not None:
+                np.save(p, a)
+        yield "sim_" + case, lab, a, cwru.FS_HZ, 1797.0 / 60
     rng = np.random.default_rng(1)
     for k in range(12):
         yield f"white{k}", "none", rng.standard_normal(120_000), 12_000.0, 1796.0 / 60

@@ -32,8 +32,10 @@ FR = 30.0
 
 
 # The synthetic signal below repeats bursts at one resonance exactly periodically in white noise; after
-# cepstral pre-whitening, the first step of the record method, its fault family does not stand out (5 dB),
-# so these CLI tests ask for the classic envelope analysis of the most impulsive band (--band auto).
+# cepstral pre-whitening its fault family does not stand out (5 dB). Its kurtosis is 3.3, so the record
+# method analyses it in the kurtogram band, unwhitened (test_record_method_finds_the_synthetic_inner_race);
+# the other CLI tests ask for the classic envelope analysis of the most impulsive band (--band auto) so that
+# they test the options rather than the method.
 CLASSIC = ["--band", "auto"]
 
 
@@ -107,6 +109,17 @@ def test_csv_with_sidecar(tmp_path, capsys):
     line = next(ln for ln in d["candidates"]["inner race"]["lines"] if ln["label"] == "1xBPFI")
     assert abs(line["found_hz"] - 176.5) <= d["resolution_hz"]
     assert png.is_file()
+
+
+def test_record_method_finds_the_synthetic_inner_race(tmp_path, capsys):
+    csv = write_csv(tmp_path / "results.csv")
+    js = tmp_path / "d.json"
+    assert diagnose_cmd.run(parse([csv, "--json", js])) == 0, capsys.readouterr().out
+    d = json.loads(js.read_text())
+    assert d["classification"] == "inner race" and d["input"]["method"].startswith("kurtogram band")
+    bpfi = fault_frequencies(BEARINGS["61901"], FR).bpfi_hz
+    line = next(ln for ln in d["candidates"]["inner race"]["lines"] if ln["label"] == "1xBPFI")
+    assert abs(line["found_hz"] - bpfi) <= d["resolution_hz"]
 
 
 def test_csv_time_window_and_geometry(tmp_path):
