@@ -6,7 +6,8 @@ from ambex_fmukit import Fmi2Slave  # first: it says what to install if numpy is
 
 import numpy as np
 from ambex_model import dynamics as dyn
-from ambex_model.catalog import BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_PARAMETERS, bearing_characteristics
+from ambex_model.catalog import (BEARING_CHARACTERISTICS, INTERNAL_STEP, PLANT_OUTPUTS, PLANT_PARAMETERS,
+                                 bearing_characteristics)
 from ambex_model.parameters import PLANT_DEFAULTS as D0, plant_from_named
 
 NO_AMB = np.zeros(0)
@@ -36,21 +37,12 @@ class BearingPedestal(Fmi2Slave):
 
         self.y = np.zeros(dyn.N_STATES)
         self.out = np.zeros(dyn.O_SIZE)
-        O = self.output
-        for k, (name, what, unit) in enumerate((
-                ("x_s", "Horizontal shaft displacement", "m"), ("y_s", "Vertical shaft displacement", "m"),
-                ("x_p", "Horizontal pedestal displacement", "m"), ("y_p", "Vertical pedestal displacement", "m"),
-                ("v_x_s", "Horizontal shaft velocity", "m/s"), ("v_y_s", "Vertical shaft velocity", "m/s"),
-                ("v_x_p", "Horizontal pedestal velocity", "m/s"), ("v_y_p", "Vertical pedestal velocity", "m/s"))):
-            O(name, what, unit, getter=lambda k=k: self.y[k])
-        O("a_x_p", "Horizontal pedestal acceleration from eq. (20)", "m/s2", getter=lambda: self.out[dyn.O_AXP])
-        O("a_y_p", "Vertical pedestal acceleration from eq. (21)", "m/s2", getter=lambda: self.out[dyn.O_AYP])
-        O("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N",
-          getter=lambda: self.out[dyn.O_FBX])
-        O("F_by", "Vertical bearing contact force on the pedestal, eq. (17)", "N",
-          getter=lambda: self.out[dyn.O_FBY])
-        O("dx_sp", "Rotor-stator displacement x_s - x_p", "m", getter=lambda: self.y[0] - self.y[2])
-        O("dy_sp", "Rotor-stator displacement y_s - y_p", "m", getter=lambda: self.y[1] - self.y[3])
+        getters = {**{name: (lambda k=k: self.y[k]) for k, (name, *_) in enumerate(PLANT_OUTPUTS[:dyn.N_STATES])},
+                   "a_x_p": lambda: self.out[dyn.O_AXP], "a_y_p": lambda: self.out[dyn.O_AYP],
+                   "F_bx": lambda: self.out[dyn.O_FBX], "F_by": lambda: self.out[dyn.O_FBY],
+                   "dx_sp": lambda: self.y[0] - self.y[2], "dy_sp": lambda: self.y[1] - self.y[3]}
+        for name, what, unit, display in PLANT_OUTPUTS:
+            self.output(name, what, unit, getter=getters[name], display_unit=display)
 
     def _characteristics(self) -> dict:
         return bearing_characteristics({name: getattr(self, name) for name in D0})
@@ -67,6 +59,8 @@ class BearingPedestal(Fmi2Slave):
         plant = self._plant()
         self._p, self._defects = dyn.pack_plant(plant)
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
+        # The linear parts' stability limits (the Hertz contacts' stiffness changes with the motion).
+        self._h_stable = min(dyn.rk4_stable_step(self.m_p, self.K_p, self.c_p), dyn.rk4_stable_step(self.m_s, 0.0, self.c_s))
 
     def on_state_restored(self):
         if self.initialized:
@@ -78,6 +72,10 @@ class BearingPedestal(Fmi2Slave):
 
     def step(self, t, step_size):
         n, h = dyn.substeps(step_size, self.h_max)
+        if h > self._h_stable:
+            self.fail(f"internal step h = {h!r} s is outside its allowed range: <= {self._h_stable:.6g} s, where RK4 "
+                      f"is stable for the pedestal (m_p, K_p, c_p) and the shaft's damping (m_s, c_s); reduce h_max "
+                      f"(now {self.h_max!r} s)")
         if self._advance(t, n, h) != 0:  # the kernel leaves y as it was
             self.fail(f"the state stopped being finite between t = {t!r} s and {t + step_size!r} s; "
                       f"reduce h_max (now {self.h_max!r} s) or check the parameters")

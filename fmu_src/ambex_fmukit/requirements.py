@@ -13,8 +13,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-# In an FMU the kit lives in resources/<kit>/, next to requirements.txt; from a source tree there is none.
-REQUIREMENTS_FILE = Path(__file__).resolve().parents[1] / "requirements.txt"
+# In an FMU the kit lives in resources/<kit>/, next to requirements.txt and pythonfmu's slavemodule.txt;
+# installed or in a source tree, its folder is no FMU's and states nothing.
+RESOURCES = Path(__file__).resolve().parents[1]
+REQUIREMENTS_FILE = RESOURCES / "requirements.txt"
+IN_AN_FMU = (RESOURCES / "slavemodule.txt").is_file()
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,9 @@ def read_requirements(path: Path = REQUIREMENTS_FILE) -> list[Requirement]:
     return found
 
 
-REQUIREMENTS = read_requirements()
+# Those of the FMU that imported this package first (FMUs of one build share it); an instance reads its
+# own FMU's file (AmbexSlave), since test FMUs of the same build may state none.
+REQUIREMENTS = read_requirements() if IN_AN_FMU else []
 
 
 def importable(module: str) -> bool:
@@ -70,18 +75,18 @@ def check_required() -> None:
             "Python, AMBEX_LIBPYTHON chooses the Python; see the FMU's resources/requirements.txt)")
 
 
-def missing_recommended() -> list[str]:
+def missing_recommended(requirements: list[Requirement]) -> list[str]:
     """A warning text for each recommended package that cannot be imported."""
     return [f"{r.spec} is not installed in the Python running this FMU ({this_python()}): {r.why}. Install it "
-            f"there (python -m pip install {r.spec!r})" for r in REQUIREMENTS
+            f"there (python -m pip install {r.spec!r})" for r in requirements
             if r.recommended and not importable(r.module)]
 
 
-def description_line() -> str:
+def description_line(requirements: list[Requirement]) -> str:
     """One sentence for the modelDescription: what the FMU needs to run."""
-    required = [r.spec for r in REQUIREMENTS if not r.recommended]
-    recommended = [f"{r.spec} recommended ({r.why})" for r in REQUIREMENTS if r.recommended]
-    if not REQUIREMENTS:
+    required = [r.spec for r in requirements if not r.recommended]
+    recommended = [f"{r.spec} recommended ({r.why})" for r in requirements if r.recommended]
+    if not requirements:
         return ""
     return (f"Runs Python code (pythonfmu): needs Python 3 with {', '.join(required) or 'no other packages'}"
             + (f"; {'; '.join(recommended)}" if recommended else "") + " (resources/requirements.txt).")

@@ -28,8 +28,12 @@ JIT_DISABLED = os.environ.get("AMBEX_NO_JIT", "").strip() not in ("", "0")
 
 @functools.lru_cache(maxsize=None)
 def _package_digest(package_dir: Path) -> str:
-    """A digest of the names and contents of all modules in `package_dir`."""
-    h = hashlib.sha256()
+    """A digest of the package's name and of the names and contents of all its modules.
+
+    The name counts: the cached code refers to its module by name, so two copies of the same sources
+    under different names (FMU builds rename the package) must not share entries.
+    """
+    h = hashlib.sha256(package_dir.name.encode() + b"\0")
     for path in sorted(package_dir.glob("*.py")):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:20]
@@ -94,6 +98,11 @@ def _install_locator() -> bool:
 if JIT_DISABLED:
     def jit(func):
         return func
+
+    def literally(value):
+        return value
+
+    jit_inline = jit
 else:
     try:
         import numba
@@ -102,8 +111,19 @@ else:
 
         def jit(func):
             return numba.njit(cache=_CACHE, fastmath=False, error_model="numpy")(func)
+
+        literally = numba.literally
+
+        def jit_inline(func):
+            """As `jit`, inlined by numba into every caller (so that LLVM optimizes it with the caller's code)."""
+            return numba.njit(cache=_CACHE, fastmath=False, error_model="numpy", inline="always")(func)
     except ImportError:  # pragma: no cover - numba is a dependency, but the physics must not need it
         JIT_DISABLED = True
 
         def jit(func):
             return func
+
+        def literally(value):
+            return value
+
+        jit_inline = jit

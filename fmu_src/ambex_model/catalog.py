@@ -9,8 +9,8 @@ import math
 from dataclasses import dataclass
 
 from .kinematics import fault_frequencies
-from .parameters import N_DEFECT_SLOTS, BearingGeometry, DefectKind, ParameterError, defects_from_named, \
-    named_with_preset
+from .parameters import MAX_BALLS, N_DEFECT_SLOTS, BearingGeometry, DefectKind, ParameterError, \
+    defects_from_named, named_with_preset
 from .presets import PRESET_NAMES, PRESETS
 
 
@@ -31,7 +31,9 @@ PLANT_PARAMETERS = (
                   + ". The preset supplies " + ", ".join(PRESETS[6205]) + " wherever they are left at their "
                   "start values (the 61901's); one set to another value overrides the preset", type="Integer",
                   min=min(PRESETS), max=max(PRESETS)),
-    ParameterInfo("n_balls", "Number of balls N (Table 2)", type="Integer", min=3),
+    ParameterInfo("n_balls", "Number of balls N (Table 2); at most MAX_BALLS: catalogue ball bearings have fewer, "
+                             "and N sets the memory and time of every internal step", type="Integer", min=3,
+                  max=MAX_BALLS),
     ParameterInfo("R", "Outer race radius R (Table 2)", "m", "mm", positive=True),
     ParameterInfo("r", "Inner race radius r (Table 2)", "m", "mm", positive=True),
     ParameterInfo("d_b", "Ball diameter d_b (Table 2)", "m", "mm", positive=True),
@@ -72,7 +74,8 @@ AMB_PARAMETERS = (
 )
 
 INTERNAL_STEP = ParameterInfo("h_max", "Largest internal RK4 step; a communication step is split into equal steps "
-                                       "no longer than this", "s", "ms", positive=True)
+                                       "no longer than this, at most 1e6 of them (one doStep, which an importer "
+                                       "cannot interrupt, then stays near 1 s)", "s", "ms", positive=True)
 
 # Quantities that follow from the bearing's parameters: (name, description, unit, display unit).
 BEARING_CHARACTERISTICS = (
@@ -84,6 +87,32 @@ BEARING_CHARACTERISTICS = (
     ("f_2BSF", "Ball defect impact rate 2 x BSF (both races once per ball revolution)", "Hz", None),
     ("dent_depth", "Largest clearance increment d of the dent, eq. (9)", "m", "um"),
     ("dent_arc", "Central angle phi of the dent, eq. (10)", "rad", "deg"),
+)
+
+
+# What the combined plant (BearingPedestal.fmu, and the monolithic reference's columns) outputs:
+# (name, description, unit, display unit), states first in the order of dynamics.N_STATES.
+PLANT_OUTPUTS = (
+    ("x_s", "Horizontal shaft displacement", "m", None), ("y_s", "Vertical shaft displacement", "m", None),
+    ("x_p", "Horizontal pedestal displacement", "m", None), ("y_p", "Vertical pedestal displacement", "m", None),
+    ("v_x_s", "Horizontal shaft velocity", "m/s", None), ("v_y_s", "Vertical shaft velocity", "m/s", None),
+    ("v_x_p", "Horizontal pedestal velocity", "m/s", None), ("v_y_p", "Vertical pedestal velocity", "m/s", None),
+    ("a_x_p", "Horizontal pedestal acceleration from eq. (20)", "m/s2", None),
+    ("a_y_p", "Vertical pedestal acceleration from eq. (21)", "m/s2", None),
+    ("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N", None),
+    ("F_by", "Vertical bearing contact force on the pedestal, eq. (17)", "N", None),
+    ("dx_sp", "Rotor-stator displacement x_s - x_p", "m", None),
+    ("dy_sp", "Rotor-stator displacement y_s - y_p", "m", None),
+)
+
+# What the AMB (AmbActuator.fmu, and the reference's AMB columns) outputs.
+AMB_OUTPUTS = (
+    ("F_MX", "Horizontal magnetic force on the shaft, eq. (25)", "N", None),
+    ("F_MY", "Vertical magnetic force on the shaft, eq. (26)", "N", None),
+    ("F_M1", "Pull of magnet 1, eq. (23)", "N", None),
+    ("F_M2", "Pull of magnet 2, eq. (24)", "N", None),
+    ("gap1", "Air gap of magnet 1, eq. (23)", "m", "mm"),
+    ("gap2", "Air gap of magnet 2, eq. (24)", "m", "mm"),
 )
 
 
