@@ -14,6 +14,7 @@ from scipy.io import savemat
 from ambex import load_system
 from ambex.bearing.systems import write_default_ssp
 from ambex.cli import main
+from ambex.diagnosis import RECORD_THRESHOLD_DB
 from ambex.engine.observers import FolderLock
 
 from test_diagnose_cmd import FS, FR, write_csv
@@ -209,7 +210,8 @@ def test_signal_scale_outside_double_precision_is_not_classified(tmp_path, capsy
 def test_classification_line_says_what_the_threshold_decided(tmp_path, capsys):
     status, out = diagnose(capsys, write_csv(tmp_path / "r.csv"))
     line = next(ln for ln in out.out.splitlines() if ln.startswith("classification:"))
-    assert line.startswith("classification: inner race (its indicator ") and "reaches the 12 dB threshold" in line
+    assert line.startswith("classification: inner race (its indicator ") and \
+        f"reaches the {RECORD_THRESHOLD_DB:g} dB threshold" in line  # the record method's threshold
     rng = np.random.default_rng(1)
     t = np.arange(int(0.6 * FS)) / FS
     noise = tmp_path / "noise.csv"
@@ -217,7 +219,8 @@ def test_classification_line_says_what_the_threshold_decided(tmp_path, capsys):
                header="time,BearingPedestal.a_y_p", comments="", fmt="%.9g")
     status, out = diagnose(capsys, noise, "--rpm", 60 * FR)
     line = next(ln for ln in out.out.splitlines() if ln.startswith("classification:"))
-    assert line.startswith("classification: none (no fault indicator reaches the 12 dB threshold; the strongest")
+    assert line.startswith(f"classification: none (no fault indicator reaches the {RECORD_THRESHOLD_DB:g} dB threshold; "
+                           "the strongest")
 
 
 def test_outputs_are_strict_json_and_exactly_the_files_named(tmp_path, capsys):

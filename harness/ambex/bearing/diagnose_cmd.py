@@ -208,7 +208,7 @@ def _sidecar_bearing(path: Path) -> str | None:
         if p.is_file():
             try:
                 v = _find_key(json.loads(p.read_text()), "bearing")
-            except (OSError, ValueError):
+            except (OSError, ValueError, RecursionError):  # as _sidecar_rpm: unreadable or nested too deeply
                 continue
             names = {61901: "61901", 6205: "6205-2RS"}
             if isinstance(v, (int, float)) and int(v) in names:
@@ -450,8 +450,9 @@ def _analyse(args, path: Path):
                             n_harmonics=args.harmonics,
                             threshold_db=dg.DEFAULT_THRESHOLD_DB if args.threshold_db is None else args.threshold_db)
     except ValueError as e:  # no speed to be had, or fault families above fs/2 for this speed and sampling rate
-        hint = "; give --rpm" if "speed" in str(e) else ""
-        raise InputError(f"cannot analyse {path} at {fs:g} Hz: {e}{hint}") from None
+        if "speed" in str(e):
+            raise InputError(f"{path}: shaft speed unknown: give --rpm ({e})") from None
+        raise InputError(f"cannot analyse {path} at {fs:g} Hz: {e}") from None
     given = f"given {rpm:g} rpm ({meta['rpm_source']})" if rpm is not None else "no speed given"
     sp = record.speed
     if sp is not None:
