@@ -933,10 +933,10 @@ def diagnose_record(
          the shaft lines and the deterministic vibration a healthy bearing makes too (varying compliance
          at BPFO) and keeps impacts whose timing jitters with slip.
        * Not impulsive (kurtosis < 4): the squared envelope of the band that :func:`select_band` picks
-         (largest spectral kurtosis, lower edge above the fault families) on the record as it is. Here the
-         fault shows as a steady modulation of the band's carrier rather than as separate impacts, and
-         whitening sets those modulation lines to the level of the noise (CWRU 3001, inner race 0.028 in,
-         kurtosis 3.4: BPFI 17 dB in the band, 7.5 dB after whitening).
+         (largest spectral kurtosis, lower edge above the fault families) on the record as it is. Such a
+         record's fault signature is a modulation of the band's energy rather than separate impacts, and
+         whitening, which sets every spectral magnitude to one, lowers it to the noise (measured: (CWRU 3001, inner race 0.028 in,
+         kurtosis 3.4: BPFI family 17 dB in the band, 7.5 dB after whitening).
 
        The sampling scatter of the kurtosis of Gaussian noise is sqrt(24 / n), 0.014 for 10 s at 12 kHz,
        so noise stays far below 4.
@@ -944,8 +944,8 @@ def diagnose_record(
        sidebands) with the default slip tolerance of 1 %, and the strongest fault family if its
        harmonics' indicator reaches RECORD_THRESHOLD_DB = 11 dB, else "none". Measured on noise (see
        scripts/study_record_methods.py): white noise after whitening, largest fault indicator 9.1 dB in
-       16 seeds (7.5 dB on average); white noise in the selected band, squared envelope, largest
-       in 30 seeds (8.4 dB; 7.4 dB on average); the CWRU baseline record 97 (kurtosis 2.8) 7.5 dB.
+       16 seeds (7.5 dB on average); white noise in the selected band, squared envelope, at most
+       8.4 dB in 30 seeds (7.4 dB on average); the CWRU baseline record 97 (kurtosis 2.8) 7.5 dB.
     """
     geo = BEARINGS[geometry] if isinstance(geometry, str) else geometry
     x = np.asarray(x, dtype=float).ravel()
