@@ -935,8 +935,8 @@ def diagnose_record(
        * Not impulsive (kurtosis < 4): the squared envelope of the band that :func:`select_band` picks
          (largest spectral kurtosis, lower edge above the fault families) on the record as it is. Such a
          record's fault signature is a modulation of the band's energy rather than separate impacts, and
-         whitening, which sets every spectral magnitude to one, lowers it to the noise (measured: (CWRU 3001, inner race 0.028 in,
-         kurtosis 3.4: BPFI family 17 dB in the band, 7.5 dB after whitening).
+         whitening, which sets every spectral magnitude to one, lowers it to the noise (measured on CWRU 3001,
+         inner race 0.028 in, kurtosis 3.4: BPFI family 17 dB in the band, 7.5 dB after whitening).
 
        The sampling scatter of the kurtosis of Gaussian noise is sqrt(24 / n), 0.014 for 10 s at 12 kHz,
        so noise stays far below 4.
