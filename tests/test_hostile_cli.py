@@ -219,8 +219,8 @@ def test_classification_line_says_what_the_threshold_decided(tmp_path, capsys):
                header="time,BearingPedestal.a_y_p", comments="", fmt="%.9g")
     status, out = diagnose(capsys, noise, "--rpm", 60 * FR)
     line = next(ln for ln in out.out.splitlines() if ln.startswith("classification:"))
-    assert line.startswith(f"classification: none (no fault indicator reaches the {RECORD_THRESHOLD_DB:g} dB threshold; "
-                           "the strongest")
+    assert line.startswith("classification: none (no fault indicator reaches the "
+                           f"{RECORD_THRESHOLD_DB:g} dB threshold; the strongest")
 
 
 def test_outputs_are_strict_json_and_exactly_the_files_named(tmp_path, capsys):
