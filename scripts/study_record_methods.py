@@ -1,6 +1,6 @@
 """Study behind the choice of :func:`ambex.diagnosis.diagnose_record`: indicators of every variant on every record.
 
-Run: python scripts/study_record_methods.py [CWRU_DIR [SIM_CACHE_DIR [VARIANT,...]]]
+Run: python scripts/study_record_methods.py [CWRU_DIR [SIM_CACHE_DIR [VARIANT,... | halves]]]
 (the five simulated CWRU cases of ambex.bearing.cwru are simulated, ~10 s, or read from SIM_CACHE_DIR).
 Prints, per variant, each record's fault indicators (dB) and the worst-case margin over the shared CWRU
 records, the simulated CWRU cases and noise-only signals. No asserts: this is the measurement the method in
@@ -245,5 +245,23 @@ def summarise(rows, v, key):
           f"({min(rivals)[1]})  wrong rank: {wrong}")
 
 
+def halves():
+    """The shipped method on each half of every shared record: does it hold on shorter, different data?"""
+    for stem, lab in LABELS.items():
+        m = dg.load_cwru_mat(CWRU / f"{stem}.mat")
+        fs = 48_000.0 if "Normal" in stem else 12_000.0
+        n = m["DE"].size // 2
+        out = []
+        for part in (m["DE"][:n], m["DE"][n:]):
+            r = dg.diagnose_record(part, fs, "6205", (m["rpm"] or 1797.0) / 60)
+            ind = r.diagnosis.indicators
+            out.append(f"{r.classification:10s} kurt {r.kurtosis:4.2f} " + " ".join(f"{c[:2]} {ind[c]:5.1f}"
+                                                                                 for c in FAULTS))
+        print(f"{stem:12s} {lab:10s} | " + " | ".join(out))
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[3:] == ["halves"]:
+        halves()
+    else:
+        main()
