@@ -38,6 +38,7 @@ def signals():
         else:
             a = cwru.simulate(case, 2.0)[1]  # what tests/test_defects.py diagnoses (seed 0)
             if p is not None:
+                p.parent.mkdir(parents=True, exist_ok=True)
                 np.save(p, a)
         yield "sim_" + case, lab, a, cwru.FS_HZ, 1797.0 / 60
     rng = np.random.default_rng(1)
