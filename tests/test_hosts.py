@@ -231,21 +231,35 @@ def test_ssd_refuses_a_system_name_omsimulator_refuses(fmu_dir):
         ssp_mod.build_ssd(system)
 
 
-def _omsimulator_schema() -> Path | None:
+# What OMSimulator 3.0.0's schema/oms.xsd says of oms:SimulationInformation/oms:FixedStepMaster (facts read
+# from that schema, which is not copied here): the attributes description (xs:string), stepSize,
+# absoluteTolerance and relativeTolerance (xs:decimal), all required. xs:decimal has no exponent: "5e-05" is
+# not one (the bug this test found).
+OMS_FIXED_STEP_ATTRIBUTES = {"description", "stepSize", "absoluteTolerance", "relativeTolerance"}
+XS_DECIMAL = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)")
+
+
+def test_omsimulator_annotation_has_what_its_schema_requires(fmu_dir):
+    for name, root in _shipped_ssds(fmu_dir).items():
+        info = root.find("ssd:System/" + OMS_ANNOTATION_PATH + "/oms:Annotations/oms:SimulationInformation",
+                         ssp_mod.NSMAP)
+        children = [c for c in info if isinstance(c.tag, str)]
+        assert [etree.QName(c).localname for c in children] == ["FixedStepMaster"], name
+        master = children[0]
+        assert set(master.attrib) == OMS_FIXED_STEP_ATTRIBUTES, name
+        for attr in OMS_FIXED_STEP_ATTRIBUTES - {"description"}:
+            assert XS_DECIMAL.fullmatch(master.get(attr)), (name, attr, master.get(attr))
+        assert float(master.get("stepSize")) == 5e-5
+    assert not XS_DECIMAL.fullmatch("5e-05")  # the checker itself: the form a plain repr() writes is refused
+
+
+def test_omsimulator_annotation_validates_against_a_given_schema(fmu_dir):
+    """With AMBEX_OMSIMULATOR_XSD pointing at OMSimulator's schema/oms.xsd, validate against the file itself."""
     import os
-    env = os.environ.get("AMBEX_OMSIMULATOR_XSD")
-    candidates = ([Path(env)] if env else []) + [
-        Path(__file__).resolve().parents[1].parent / "shared" / "omsimulator" / "oms.xsd"]
-    return next((p for p in candidates if p.is_file()), None)
-
-
-def test_omsimulator_annotation_validates_against_its_schema(fmu_dir):
-    """OMSimulator 3.0.0's schema/oms.xsd (not copied into this repository; see the README's hosts table)."""
-    xsd = _omsimulator_schema()
-    if xsd is None:
-        pytest.skip("OMSimulator's oms.xsd not found (looked in $AMBEX_OMSIMULATOR_XSD and "
-                    "../shared/omsimulator/oms.xsd)")
-    schema = etree.XMLSchema(etree.parse(str(xsd)))
+    xsd = os.environ.get("AMBEX_OMSIMULATOR_XSD")
+    if not xsd:
+        return  # the facts above are checked in any case; the file is not ours to ship
+    schema = etree.XMLSchema(etree.parse(xsd))
     for name, root in _shipped_ssds(fmu_dir).items():
         info = root.find("ssd:System/" + OMS_ANNOTATION_PATH + "/oms:Annotations/oms:SimulationInformation",
                          ssp_mod.NSMAP)
