@@ -85,9 +85,12 @@ def _main(argv: list[str] | None) -> int:
             description="Run the default system at 1800 rpm, l = 0.2 mm, 1.2 s with bias current 1 A and "
                         "0 A; write the figures, summary.json and the CSV results.")
     command("diagnose", "diagnose_cmd",
-            help="envelope analysis and fault classification of a results CSV or .mat record",
-            description="Envelope spectrum, fault-frequency families and a classification (inner race, "
-                        "outer race, ball, none) of one vibration signal.")
+            help="bearing fault classification of results CSVs or .mat records (files or folders; a confusion "
+                 "table for labelled ones)",
+            description="Shaft speed from the signal, squared envelope spectrum (impulsive records pre-whitened, "
+                        "the others in the kurtogram's band), fault-frequency families and a classification "
+                        "(inner race, outer race, ball, none) of each record; for several records, a confusion "
+                        "table against their labels.")
 
     p = sub.add_parser("sweep", help="a parameter study on Dask: cases of a design, bearing features per case",
                        description="Run a system for every case of a design (grid, Latin hypercube, random, or a "
