@@ -166,9 +166,12 @@ def test_exciter_makes_the_commanded_force_and_eq22_holds_at_every_step(ssp, fmu
 
 # ------------------------------------------------------------------------------------------ the FMUs themselves
 @pytest.mark.parametrize("name", ["PdController", "AmbExciter"])
-def test_controller_fmus_validate(fmu_paths, name):
+def test_controller_fmus_validate_and_declare_units_and_descriptions(fmu_paths, name):
     from fmpy.validation import validate_fmu
+
+    from test_fmus import check_units_descriptions_and_capabilities
     assert validate_fmu(str(fmu_paths[name])) == []
+    check_units_descriptions_and_capabilities(fmu_paths[name])
 
 
 @pytest.mark.parametrize("name, values, variable", [

@@ -64,14 +64,22 @@ def xml_root(path):
         return ET.fromstring(z.read("modelDescription.xml"))
 
 
-@pytest.mark.parametrize("name", [s.model_identifier for s in FMUS])
+# The FMUs of both builds (the controller slot's examples are Python only: tests/test_controllers.py checks them).
+BOTH_BUILDS = [s.model_identifier for s in FMUS if s.native]
+
+
+@pytest.mark.parametrize("name", BOTH_BUILDS)
 def test_validate_fmu_finds_no_problems(fmu_paths, name):
     assert validate_fmu(str(fmu_paths[name])) == []
 
 
-@pytest.mark.parametrize("name", [s.model_identifier for s in FMUS])
+@pytest.mark.parametrize("name", BOTH_BUILDS)
 def test_units_descriptions_and_capabilities(fmu_paths, name):
-    root = xml_root(fmu_paths[name])
+    check_units_descriptions_and_capabilities(fmu_paths[name])
+
+
+def check_units_descriptions_and_capabilities(path):
+    root = xml_root(path)
     units = {u.get("name"): u for u in root.iter("Unit")}
     assert units, "no UnitDefinitions"
     variables = list(root.find("ModelVariables"))
@@ -89,7 +97,7 @@ def test_units_descriptions_and_capabilities(fmu_paths, name):
     # every declared unit is used, and fmpy reads the same units
     used = {sv.find("Real").get("unit") for sv in variables if sv.find("Real") is not None}
     assert used == set(units)
-    md = read_model_description(str(fmu_paths[name]))
+    md = read_model_description(str(path))
     assert {u.name for u in md.unitDefinitions} == set(units)
     cs = root.find("CoSimulation")
     assert cs.get("canGetAndSetFMUstate") == "true" and cs.get("canSerializeFMUstate") == "true"
