@@ -26,7 +26,7 @@ from . import paper
 
 #: Envelope lines reported as features: name -> (label in paper._lines, or a fault frequency attribute).
 _PAPER_LINES = {"fr": "f_r", "bpfi": "BPFI", "bpfi_minus_fr": "BPFI-f_r", "bpfi_plus_fr": "BPFI+f_r"}
-_OTHER_LINES = {"bpfo": "bpfo", "bsf": "bsf"}
+_OTHER_LINES = {"bpfo": "bpfo_hz", "bsf": "bsf_hz"}  # fields of ambex_model.kinematics.FaultFrequencies
 _CANDIDATES = {"inner_race": "inner race", "outer_race": "outer race", "ball": "ball", "shaft": "shaft"}
 
 
@@ -78,7 +78,7 @@ class BearingFeatures:
         fr = _shaft_rpm(results, self.shaft_speed) / 60.0
         ff = dg.fault_frequencies(dg.BEARINGS[self.bearing], fr)
         freq, amp = dg.envelope_spectrum(x, fs, **paper.ENVELOPE)
-        lines = paper._lines(freq, amp, fr, ff.bpfi)
+        lines = paper._lines(freq, amp, fr, ff.bpfi_hz)
         df = float(freq[1] - freq[0])
         out = {"shaft_hz": fr, "rms_m_s2": float(np.sqrt(np.mean(x * x))), "peak_m_s2": float(np.max(np.abs(x))),
                "resolution_hz": df, "n_samples": int(x.size)}
