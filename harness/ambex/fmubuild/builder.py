@@ -4,7 +4,7 @@ Every FMU built by pythonfmu runs in the importer's one Python interpreter, with
 FMUs bundling a package of the same name share whichever copy was imported first, from the folder the
 first FMU was unpacked into. So the builder
 
-- renames each bundled package to ``<name>_<tag>``, where the tag is a digest of all bundled sources, and
+- renames each bundled package (or single module) to ``<name>_<tag>``, where the tag is a digest of all bundled sources, and
   rewrites the imports in the script and the packages to match: FMUs of one build share their modules
   (same code), FMUs of different builds never do;
 - appends to each package's ``__init__`` an import of every module in it, so a package is complete in
@@ -29,14 +29,21 @@ from .shim import drop_unshimmed_binaries, install_shim_into_fmu
 IGNORED = shutil.ignore_patterns("__pycache__", "*.pyc", "*.so", "*.o", "*.c")
 
 
+def module_name(path: Path) -> str:
+    """The import name of a package folder or of a single-module file."""
+    path = Path(path)
+    return path.stem if path.is_file() else path.name
+
+
 def package_tag(packages: Iterable[Path]) -> str:
-    """A digest of the names and sources of `packages` (10 hex digits)."""
+    """A digest of the names and sources of `packages` (folders or single .py files; 10 hex digits)."""
     h = hashlib.sha256()
-    for pkg in sorted(map(Path, packages), key=lambda p: p.name):
-        h.update(pkg.name.encode() + b"\0")
-        for path in sorted(pkg.rglob("*.py")):
-            if "__pycache__" not in path.parts:
-                h.update(str(path.relative_to(pkg)).encode() + b"\0" + path.read_bytes() + b"\0")
+    for pkg in sorted(map(Path, packages), key=module_name):
+        h.update(module_name(pkg).encode() + b"\0")
+        files = [pkg] if pkg.is_file() else sorted(p for p in pkg.rglob("*.py") if "__pycache__" not in p.parts)
+        for path in files:
+            h.update(str(path.relative_to(pkg.parent if pkg.is_file() else pkg)).encode() + b"\0"
+                     + path.read_bytes() + b"\0")
     return h.hexdigest()[:10]
 
 
@@ -71,7 +78,8 @@ def requirements_text(required: Sequence[str], recommended: dict[str, str] | Non
 
 def build_fmu(script: Path, out_dir: Path, *, packages: Sequence[Path] = (), required: Sequence[str] = (),
               recommended: dict[str, str] | None = None, shim: bool = True) -> Path:
-    """Build the pythonfmu `script` with `packages` bundled (renamed, see above) into `out_dir`.
+    """Build the pythonfmu `script` with `packages` (package folders or single-module files) bundled,
+    renamed as described above, into `out_dir`.
 
     `required`/`recommended` are pip requirement specifiers for resources/requirements.txt.
     Returns the path of the FMU (``<out_dir>/<model identifier>.fmu``).
@@ -82,13 +90,17 @@ def build_fmu(script: Path, out_dir: Path, *, packages: Sequence[Path] = (), req
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     tag = package_tag(packages)
-    rename = renamer({Path(p).name: f"{Path(p).name}_{tag}" for p in packages})
+    rename = renamer({module_name(p): f"{module_name(p)}_{tag}" for p in packages})
     with tempfile.TemporaryDirectory(prefix="ambex_build_") as tmp:
         tmp = Path(tmp)
         files = []
         for pkg in map(Path, packages):
-            dest = tmp / f"{pkg.name}_{tag}"
-            _bundle_package(pkg, dest, rename)
+            if pkg.is_file():  # a single module
+                dest = tmp / f"{pkg.stem}_{tag}.py"
+                dest.write_text(rename(pkg.read_text()))
+            else:
+                dest = tmp / f"{pkg.name}_{tag}"
+                _bundle_package(pkg, dest, rename)
             files.append(dest)
         if required or recommended:
             requirements = tmp / "requirements.txt"
