@@ -370,3 +370,23 @@ def test_numba_cache_keeps_builds_apart(tmp_path):
     assert forces[0] == forces[1]  # the same physics
     # amb.py's kernels, cached once per build (package name), not shared between them
     assert len([p for p in (tmp_path / "cache" / "numba").iterdir() if p.name.startswith("amb-")]) == 2
+
+
+def test_requirements_and_version_come_from_the_one_place(fmu_paths):
+    """requirements.txt and the FMU version are the project's own (pyproject.toml), not typed again."""
+    import zipfile
+    from importlib.metadata import requires, version
+
+    from fmpy import read_model_description
+
+    import ambex
+
+    declared = {r.split(">")[0].split("=")[0]: r for r in requires("ambex") if ";" not in r}
+    for path in fmu_paths.values():
+        with zipfile.ZipFile(path) as z:
+            lines = z.read("resources/requirements.txt").decode().splitlines()
+        assert lines[0] == declared["numpy"]
+        assert lines[1].startswith(declared["numba"] + "  # recommended: ")
+        md = read_model_description(str(path))
+        assert md.coSimulation.needsExecutionTool is True
+        assert md.version == ambex.__version__ == version("ambex")
