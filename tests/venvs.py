@@ -10,7 +10,6 @@ import os
 import re
 import subprocess
 import sys
-import sysconfig
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
@@ -38,11 +37,10 @@ def make_venv(where: Path, distributions: list[str]) -> Path:
     python = where / "bin" / "python"
     site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                                capture_output=True, text=True, check=True).stdout.strip())
-    ours = Path(sysconfig.get_paths()["purelib"]).resolve()
     for dist in _closure(distributions).values():
         tops = {Path(str(f)).parts[0] for f in dist.files or ()}
-        for top in sorted(tops):
-            src = ours / top
-            if top not in ("..", "__pycache__") and src.exists() and not (site / top).exists():
+        for top in sorted(tops - {"..", "__pycache__"}):
+            src = Path(dist.locate_file(top))  # wherever this run's environment has it
+            if src.exists() and not (site / top).exists():
                 os.symlink(src, site / top)
     return python
