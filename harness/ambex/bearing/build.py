@@ -14,7 +14,7 @@ REPO_ROOT = FMU_SRC.parent
 DEFAULT_OUT = REPO_ROOT / "build" / "fmus"
 # The distributions an FMU needs at run time; their version specifiers come from pyproject.toml.
 FMU_REQUIRED = ("numpy",)
-FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-25x slower"}
+FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-130x slower"}
 
 
 @dataclass(frozen=True)

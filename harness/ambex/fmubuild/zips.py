@@ -20,7 +20,8 @@ def entry_like(info: zipfile.ZipInfo, name: str, *, mode: int | None = None) -> 
 
 def rewrite_zip(path: Path, transform: Transform) -> Path:
     """Replace each entry of the archive `path` by the (entry, data) pairs `transform(info, data)` yields,
-    in order (nothing: the entry is dropped). The archive is replaced atomically, only when all went well."""
+    in order (nothing: the entry is dropped), deflated. The archive is replaced atomically, only when all
+    went well."""
     path = Path(path)
     fd, tmp_name = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
@@ -28,6 +29,7 @@ def rewrite_zip(path: Path, transform: Transform) -> Path:
         with zipfile.ZipFile(path) as zin, zipfile.ZipFile(tmp_name, "w") as zout:
             for info in zin.infolist():
                 for new_info, data in transform(info, zin.read(info.filename)):
+                    new_info.compress_type = zipfile.ZIP_DEFLATED  # pythonfmu stores its entries uncompressed
                     zout.writestr(new_info, data)
         os.replace(tmp_name, path)
     finally:
