@@ -31,6 +31,7 @@ def rewrite_zip(path: Path, transform: Transform) -> Path:
                 for new_info, data in transform(info, zin.read(info.filename)):
                     new_info.compress_type = zipfile.ZIP_DEFLATED  # pythonfmu stores its entries uncompressed
                     zout.writestr(new_info, data)
+        os.chmod(tmp_name, os.stat(path).st_mode & 0o777)  # mkstemp made it private
         os.replace(tmp_name, path)
     finally:
         if os.path.exists(tmp_name):
