@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Build BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu and ambex.ssp into build/fmus/."""
+"""Build the ambex FMUs and the systems ambex.ssp and ambex-split.ssp into build/fmus/ (same as `ambex build`)."""
 import sys
 
 from ambex.bearing.build import main

@@ -4,10 +4,11 @@ Stateless and algebraic: every output follows from the inputs at the same instan
 """
 from ambex_fmukit import Fmi2Slave
 from ambex_model.amb import amb_forces
-from ambex_model.catalog import AMB_PARAMETERS
+from ambex_model.catalog import AMB_OUTPUTS, AMB_PARAMETERS
 from ambex_model.parameters import AMB_DEFAULTS as D0, amb_from_named
 
 INPUTS = ("i1", "i2", "dx", "dy")
+OUTPUTS = ("F_MX", "F_MY", "F_M1", "F_M2", "gap1", "gap2")
 
 
 class AmbActuator(Fmi2Slave):
@@ -21,13 +22,10 @@ class AmbActuator(Fmi2Slave):
         self.input("i2", 0.0, "Coil current of magnet 2", "A")
         self.input("dx", 0.0, "Rotor-stator displacement x_s - x_p", "m", display_unit="um")
         self.input("dy", 0.0, "Rotor-stator displacement y_s - y_p", "m", display_unit="um")
-        O = self.output
-        O("F_MX", "Horizontal magnetic force on the shaft, eq. (25)", "N", depends_on=INPUTS)
-        O("F_MY", "Vertical magnetic force on the shaft, eq. (26)", "N", depends_on=INPUTS)
-        O("F_M1", "Pull of magnet 1, eq. (23)", "N", depends_on=("i1", "dx", "dy"))
-        O("F_M2", "Pull of magnet 2, eq. (24)", "N", depends_on=("i2", "dx", "dy"))
-        O("gap1", "Air gap of magnet 1, eq. (23)", "m", depends_on=("dx", "dy"), display_unit="mm")
-        O("gap2", "Air gap of magnet 2, eq. (24)", "m", depends_on=("dx", "dy"), display_unit="mm")
+        depends_on = {"F_MX": INPUTS, "F_MY": INPUTS, "F_M1": ("i1", "dx", "dy"), "F_M2": ("i2", "dx", "dy"),
+                      "gap1": ("dx", "dy"), "gap2": ("dx", "dy")}
+        for name, what, unit, display in AMB_OUTPUTS:
+            self.output(name, what, unit, depends_on=depends_on[name], display_unit=display)
         self._amb = None
 
     def initialize(self):
@@ -49,6 +47,11 @@ class AmbActuator(Fmi2Slave):
             k, gap = (1, g1) if not g1 > 0.0 else (2, g2)
             self.fail(f"gap{k} = {gap!r} m is outside its allowed range: > 0 m (the rotor touches magnet {k}; "
                       f"dx = {self.dx!r} m, dy = {self.dy!r} m, nominal gap s = {a.nominal_gap_m!r} m)")
+        for name, value in zip(OUTPUTS, (fx, fy, f1, f2, g1, g2)):
+            if not abs(value) < 1e300:  # not finite, or about to overflow in the importer's arithmetic
+                self.fail(f"{name} = {value!r} is not a finite number for i1 = {self.i1!r} A, i2 = {self.i2!r} A, "
+                          f"dx = {self.dx!r} m, dy = {self.dy!r} m (gaps {g1!r}, {g2!r} m): the currents are too "
+                          "large or the gaps too small for eqs. (23)-(24)")
         self.F_MX, self.F_MY, self.F_M1, self.F_M2, self.gap1, self.gap2 = fx, fy, f1, f2, g1, g2
 
     def step(self, t, step_size):

@@ -17,7 +17,11 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from ambex.bearing.build import FMUS
 from conftest import FMI2_ERROR, FMI2_FATAL, all_finite
+
+# Every test here runs against the Python (pythonfmu) and the native (C) build; see conftest.py.
+FMU_BUILDS = ("python", "native")
 
 # Table 2 / Table 1, written out here
 M_S, M_P, K_P, G = 1.2, 2.0, 1.5e7, 9.81
@@ -60,12 +64,12 @@ def xml_root(path):
         return ET.fromstring(z.read("modelDescription.xml"))
 
 
-@pytest.mark.parametrize("name", [PLANT, AMB, BIAS])
+@pytest.mark.parametrize("name", [s.model_identifier for s in FMUS])
 def test_validate_fmu_finds_no_problems(fmu_paths, name):
     assert validate_fmu(str(fmu_paths[name])) == []
 
 
-@pytest.mark.parametrize("name", [PLANT, AMB, BIAS])
+@pytest.mark.parametrize("name", [s.model_identifier for s in FMUS])
 def test_units_descriptions_and_capabilities(fmu_paths, name):
     root = xml_root(fmu_paths[name])
     units = {u.get("name"): u for u in root.iter("Unit")}
@@ -140,7 +144,6 @@ def test_plant_calculated_parameters(fmu_paths, open_fmu):
     assert rel(p.get("f_FTF"), F_S / 2 * (1 - q)) < 1e-12
     r_b, a = D_BALL / 2, 0.1e-3
     assert rel(p.get("dent_depth"), a * a / (r_b + math.sqrt(r_b * r_b - a * a))) < 1e-9  # eq. (9): 3.1478 um
-    assert abs(p.get("dent_depth") - 3.1478e-6) < 5e-11
     assert rel(p.get("dent_arc"), 2 * math.asin(0.1 / 7.41)) < 1e-12  # eq. (10)
 
 
@@ -543,10 +546,10 @@ def test_many_refused_calls_on_one_instance(fmu_paths, open_fmu):
 
 
 def test_huge_step_is_an_error_not_a_crash_or_a_hang(fmu_paths, open_fmu):
-    """A step that would need more than 1e7 internal RK4 steps is refused with the range (review finding)."""
+    """A step that would need more than 1e6 internal RK4 steps is refused with the range (review finding)."""
     p = open_fmu(fmu_paths[PLANT], instance_name="plant")
     expect_error(lambda: p.fmu.doStep(0.0, 1e30), p,
-                 r"communication step size = 1e\+30 is outside its allowed range: <= 1e\+07 internal steps")
+                 r"communication step size = 1e\+30 is outside its allowed range: <= 1e\+06 internal steps")
     assert p.log.texts(status=FMI2_FATAL) == []  # an error, not an internal error
     p.step(1e-4)  # the FMU is still at t = 0 and works
     assert all_finite(p.get_reals(["y_p", "a_y_p"]))

@@ -271,14 +271,19 @@ def test_roundtrip_ssp(fmus, tmp_path):
     assert ssd.nsmap["ssd"] == ssp_mod.SSD_NS and ssd.nsmap["ssc"] == ssp_mod.SSC_NS
 
     ns = ssp_mod.NSMAP
-    # connectors with types and units; units declared in ssd:Units
+    # connectors with types and units; units declared in ssd:Units from the FMU's UnitDefinitions only
+    con = ssd.find(".//ssd:Component[@name='AmbActuator']/ssd:Connectors/ssd:Connector[@name='dx']", ns)
+    assert con.get("kind") == "input" and con.find("ssc:Real", ns).get("unit") == "m"
+    # "N" is declared without a BaseUnit: SSP cannot name a unit it cannot define, so the FMU's unit
+    # applies by SSP's default rule and the connector's description says which it is
     con = ssd.find(".//ssd:Component[@name='AmbActuator']/ssd:Connectors/ssd:Connector[@name='F_MX']", ns)
-    assert con.get("kind") == "output" and con.find("ssc:Real", ns).get("unit") == "N"
+    assert con.get("kind") == "output" and con.find("ssc:Real", ns).get("unit") is None
+    assert "unit N " in con.get("description")
     con = ssd.find(".//ssd:Component[@name='BiasCurrent']/ssd:Connectors/ssd:Connector[@name='mode']", ns)
     assert con.get("kind") == "parameter" and con.find("ssc:Integer", ns) is not None
     units = {u.get("name"): dict(u.find("ssc:BaseUnit", ns).attrib)
              for u in ssd.findall("ssd:Units/ssc:Unit", ns)}
-    assert units == {"A": {"A": "1"}, "m": {"m": "1"}, "N": {"kg": "1", "m": "1", "s": "-2"}}
+    assert units == {"A": {"A": "1"}, "m": {"m": "1"}}
     # step size in both annotations
     de = ssd.find("ssd:DefaultExperiment", ns)
     assert (de.get("startTime"), de.get("stopTime")) == ("0.0", "0.02")
@@ -393,7 +398,8 @@ def test_bad_references(fmus, tmp_path):
         read_system(bad_ssv)
 
     system = _default_system(fmus)
-    with pytest.raises(ValueError, match=r"BearingPedestal\.dz_sp -> AmbActuator\.dx.*no variable 'dz_sp'"):
+    with pytest.raises(ValueError, match=r"has no variable 'dz_sp', which connection "
+                                         r"BearingPedestal\.dz_sp -> AmbActuator\.dx needs"):
         write_ssp(SystemStructure("s", system.components,
                                   [Connection("BearingPedestal", "dz_sp", "AmbActuator", "dx")]),
                   tmp_path / "bad.ssp")
@@ -401,7 +407,7 @@ def test_bad_references(fmus, tmp_path):
         write_ssp(SystemStructure("s", system.components,
                                   [Connection("BearingPedestal", "dx_sp", "AmbActuatr", "dx")]),
                   tmp_path / "bad.ssp")
-    with pytest.raises(ValueError, match=r"component 'AmbActuator': parameter 'kk' is not a variable"):
+    with pytest.raises(ValueError, match=r"AmbActuator \(AmbActuator.fmu\): has no variable 'kk' to take"):
         write_ssp(SystemStructure("s", [Component("AmbActuator", fmus["AmbActuator"], {"kk": 1.0})], []),
                   tmp_path / "bad.ssp")
     with pytest.raises(ValueError, match=r"parameter 'mode': FMU variable is Integer, got 1.5"):
@@ -412,7 +418,9 @@ def test_bad_references(fmus, tmp_path):
     assert not (tmp_path / "bad.ssp").exists()
 
 
-def test_unit_without_definition_warns(fmus, tmp_path):
+def test_unit_without_base_unit_is_named_only_in_the_connector_description(fmus, tmp_path):
+    """SSP 1.0 needs a BaseUnit for every unit it names, so a unit the FMU defines without one (as K_b's
+    N/m1.5, kg m^-1/2 s^-2, must be) is not defined in the SSD: the FMU's unit applies by SSP's default."""
     fmu = tmp_path / "Gain.fmu"
     shutil.copy(fmus["Gain"], fmu)
     _UNIT_DEFS["furlong"] = None
@@ -420,10 +428,14 @@ def test_unit_without_definition_warns(fmus, tmp_path):
         _inject_units(fmu, {"u": "furlong"})
     finally:
         del _UNIT_DEFS["furlong"]
-    with pytest.warns(UserWarning, match="furlong"):
-        p = write_ssp(SystemStructure("g", [Component("g", fmu)], []), tmp_path / "g.ssp")
+    p = write_ssp(SystemStructure("g", [Component("g", fmu)], []), tmp_path / "g.ssp")
     with zipfile.ZipFile(p) as zf:
-        assert b"furlong" not in zf.read("SystemStructure.ssd")
+        ssd = etree.fromstring(zf.read("SystemStructure.ssd"))
+    ns = ssp_mod.NSMAP
+    con = ssd.find(".//ssd:Connector[@name='u']", ns)
+    assert con.find("ssc:Real", ns).get("unit") is None
+    assert con.get("description") == "unit furlong (the FMU gives it no SI base unit)"
+    assert ssd.find("ssd:Units", ns) is None
 
 
 # ------------------------------------------------------------------ libcosim

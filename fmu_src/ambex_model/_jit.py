@@ -19,15 +19,11 @@ import hashlib
 import os
 from pathlib import Path
 
+from ambex_cache import cache_root
+
 JIT_DISABLED = os.environ.get("AMBEX_NO_JIT", "").strip() not in ("", "0")
 
 
-def cache_root() -> Path:
-    explicit = os.environ.get("AMBEX_CACHE_DIR")
-    if explicit:
-        return Path(explicit)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "ambex"
 
 
 @functools.lru_cache(maxsize=None)
@@ -102,6 +98,11 @@ def _install_locator() -> bool:
 if JIT_DISABLED:
     def jit(func):
         return func
+
+    def literally(value):
+        return value
+
+    jit_inline = jit
 else:
     try:
         import numba
@@ -110,8 +111,19 @@ else:
 
         def jit(func):
             return numba.njit(cache=_CACHE, fastmath=False, error_model="numpy")(func)
+
+        literally = numba.literally
+
+        def jit_inline(func):
+            """As `jit`, inlined by numba into every caller (so that LLVM optimizes it with the caller's code)."""
+            return numba.njit(cache=_CACHE, fastmath=False, error_model="numpy", inline="always")(func)
     except ImportError:  # pragma: no cover - numba is a dependency, but the physics must not need it
         JIT_DISABLED = True
 
         def jit(func):
             return func
+
+        def literally(value):
+            return value
+
+        jit_inline = jit

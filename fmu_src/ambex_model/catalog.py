@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from .defects import dent_arc, dent_depth
 from .kinematics import fault_frequencies
-from .parameters import BearingGeometry
+from .parameters import MAX_BALLS, BearingGeometry
 
 
 @dataclass(frozen=True)
@@ -22,10 +22,13 @@ class ParameterInfo:
     type: str = "Real"
     positive: bool = False  # > 0, a bound an inclusive minimum cannot say
     min: float | None = None
+    max: float | None = None
 
 
 PLANT_PARAMETERS = (
-    ParameterInfo("n_balls", "Number of balls N (Table 2)", type="Integer", min=3),
+    ParameterInfo("n_balls", "Number of balls N (Table 2); at most MAX_BALLS: catalogue ball bearings have fewer, "
+                             "and N sets the memory and time of every internal step", type="Integer", min=3,
+                  max=MAX_BALLS),
     ParameterInfo("R", "Outer race radius R (Table 2)", "m", "mm", positive=True),
     ParameterInfo("r", "Inner race radius r (Table 2)", "m", "mm", positive=True),
     ParameterInfo("d_b", "Ball diameter d_b (Table 2)", "m", "mm", positive=True),
@@ -56,7 +59,8 @@ AMB_PARAMETERS = (
 )
 
 INTERNAL_STEP = ParameterInfo("h_max", "Largest internal RK4 step; a communication step is split into equal steps "
-                                       "no longer than this", "s", "ms", positive=True)
+                                       "no longer than this, at most 1e6 of them (one doStep, which an importer "
+                                       "cannot interrupt, then stays near 1 s)", "s", "ms", positive=True)
 
 # Quantities that follow from the bearing's parameters: (name, description, unit, display unit).
 BEARING_CHARACTERISTICS = (
@@ -67,6 +71,32 @@ BEARING_CHARACTERISTICS = (
     ("f_FTF", "Fundamental train (cage) frequency", "Hz", None),
     ("dent_depth", "Largest clearance increment d of the dent, eq. (9)", "m", "um"),
     ("dent_arc", "Central angle phi of the dent, eq. (10)", "rad", "deg"),
+)
+
+
+# What the combined plant (BearingPedestal.fmu, and the monolithic reference's columns) outputs:
+# (name, description, unit, display unit), states first in the order of dynamics.N_STATES.
+PLANT_OUTPUTS = (
+    ("x_s", "Horizontal shaft displacement", "m", None), ("y_s", "Vertical shaft displacement", "m", None),
+    ("x_p", "Horizontal pedestal displacement", "m", None), ("y_p", "Vertical pedestal displacement", "m", None),
+    ("v_x_s", "Horizontal shaft velocity", "m/s", None), ("v_y_s", "Vertical shaft velocity", "m/s", None),
+    ("v_x_p", "Horizontal pedestal velocity", "m/s", None), ("v_y_p", "Vertical pedestal velocity", "m/s", None),
+    ("a_x_p", "Horizontal pedestal acceleration from eq. (20)", "m/s2", None),
+    ("a_y_p", "Vertical pedestal acceleration from eq. (21)", "m/s2", None),
+    ("F_bx", "Horizontal bearing contact force on the pedestal, eq. (16)", "N", None),
+    ("F_by", "Vertical bearing contact force on the pedestal, eq. (17)", "N", None),
+    ("dx_sp", "Rotor-stator displacement x_s - x_p", "m", None),
+    ("dy_sp", "Rotor-stator displacement y_s - y_p", "m", None),
+)
+
+# What the AMB (AmbActuator.fmu, and the reference's AMB columns) outputs.
+AMB_OUTPUTS = (
+    ("F_MX", "Horizontal magnetic force on the shaft, eq. (25)", "N", None),
+    ("F_MY", "Vertical magnetic force on the shaft, eq. (26)", "N", None),
+    ("F_M1", "Pull of magnet 1, eq. (23)", "N", None),
+    ("F_M2", "Pull of magnet 2, eq. (24)", "N", None),
+    ("gap1", "Air gap of magnet 1, eq. (23)", "m", "mm"),
+    ("gap2", "Air gap of magnet 2, eq. (24)", "m", "mm"),
 )
 
 

@@ -14,31 +14,49 @@ This module is the facade most users need: `load_system` (which also knows the s
 """
 from pathlib import Path
 
-from ambex_fmukit._version import __version__
+# Imported on first use (PEP 562), so that `ambex` (the command) is running, with its Ctrl-C handling, before
+# numpy, fmpy and the engine are loaded: Ctrl-C during those imports is then an exit 130, not a traceback.
+_LAZY = {"IncompatibleComponent": ".engine.interface", "ComponentError": ".engine.fmi", "Results": ".engine.observers",
+         "SimulationError": ".engine.run", "run_system": ".engine.run", "Simulation": ".engine.simulation"}
 
-from .engine.execution import IncompatibleComponent
-from .engine.fmi import ComponentError
-from .engine.observers import Results
-from .engine.run import SimulationError, run_system
-from .engine.simulation import Simulation
+
+def __getattr__(name: str):
+    import importlib
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    elif name == "__version__":  # the one version string, kept with the FMU kit (see ambex_fmukit/_version.py)
+        value = importlib.import_module("ambex_fmukit._version").__version__
+    elif name in ("engine", "bearing", "diagnosis", "hosts", "fmubuild", "cli"):  # `import ambex; ambex.engine...`
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module 'ambex' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
 
 __all__ = ["Simulation", "load_system", "run_system", "reference", "Results", "ComponentError", "SimulationError",
            "IncompatibleComponent", "__version__"]
 
 
-def load_system(path: "Path | str | None" = None) -> Simulation:
+def load_system(path: "Path | str | None" = None, *, build: str | None = None) -> "Simulation":
     """Load an .ssp archive or an .ssd file (next to its FMUs); None or "default": the shipped system,
-    built first if build/fmus is missing or older than the sources."""
+    built first if build/fmus is missing or older than the sources.
+
+    `build` chooses the FMUs of the shipped system: "python" (pythonfmu, the default) or "native" (C, no
+    Python inside the FMUs; same variables and results, faster). It applies to "default" only.
+    """
     from .engine import simulation
 
     if path is None or str(path) == "default":
-        from .bearing.build import default_ssp_path
-        path = default_ssp_path(build_if_missing=True)
+        from .bearing.build import DEFAULT_BUILD, default_ssp_path
+        path = default_ssp_path(build_if_missing=True, build=build or DEFAULT_BUILD)
+    elif build is not None:
+        raise ValueError(f"build = {build!r} applies to the shipped system only, not to {path}")
     return simulation.load_system(path)
 
 
-def reference(sim: Simulation, *, stop_time: float | None = None, step_size: float | None = None,
-              overrides: dict | None = None) -> Results:
+def reference(sim: "Simulation", *, stop_time: float | None = None, step_size: float | None = None,
+              overrides: dict | None = None) -> "Results":
     """The paper's physics of `sim`'s system integrated monolithically (no FMU boundary); see
     `ambex.bearing.reference.simulate_reference`."""
     from .bearing.reference import simulate_reference

@@ -38,14 +38,15 @@ Plain Hilbert envelope of the *unfiltered* acceleration, Hann window, no zero pa
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import sys
 import time as wallclock
 from pathlib import Path
 
 import numpy as np
 
 from .. import diagnosis as dg
+from ..engine.observers import strict_json
 
 __all__ = ["reproduce", "add_arguments", "run", "PAPER", "RECORD", "ENVELOPE"]
 
@@ -326,23 +327,26 @@ def _fig_zoom(path: Path, spectra: dict, cases: dict, fr: float, bpfi: float) ->
 
 
 # ------------------------------------------------------------------------------------------ driver
-def _system_path(system_path, quiet: bool) -> Path:
-    from .build import DEFAULT_OUT, ensure_built
+def _system_path(system_path, quiet: bool, build: str | None = None) -> Path:
+    from . import build as builder
 
     if system_path is None:
         # The shipped system, rebuilt if build/fmus is missing or older than the sources.
-        return ensure_built(DEFAULT_OUT, quiet=quiet) / "ambex.ssp"
+        builder.ensure_built(None, quiet=quiet)
+        return builder.build_dir(build or builder.DEFAULT_BUILD) / "ambex.ssp"
+    if build is not None:
+        raise ValueError(f"--build applies to the shipped system only, not to --system {system_path}")
     path = Path(system_path)
     if not path.exists():
         if path.name != "ambex.ssp":
             raise FileNotFoundError(f"system not found: {path}")
-        ensure_built(path.parent, quiet=quiet)
+        builder.ensure_built(path.parent, quiet=quiet)
     return path
 
 
 def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: float = 5e-5,
               window: tuple[float, float] = (0.6, 1.2), progress: bool = True, quiet: bool = False,
-              algorithm: str = "jacobi") -> dict:
+              algorithm: str = "jacobi", build: str | None = None) -> dict:
     """Run the paper's Fig. 5 scenario with and without AMB force, write CSVs, figures and summary.json.
 
     Parameters
@@ -361,6 +365,8 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
         Print nothing.
     algorithm : str
         Master algorithm ("jacobi" or "gauss-seidel").
+    build : str or None
+        FMUs of the shipped system (with `system_path` None): "python" (default) or "native".
 
     Returns
     -------
@@ -372,7 +378,7 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = _system_path(system_path, quiet)
+    path = _system_path(system_path, quiet, build)
     system = read_system(path)
     rpm = PAPER["shaft_speed_rpm"]
     fr = rpm / 60.0
@@ -461,18 +467,10 @@ def reproduce(out_dir, system_path=None, stop_time: float = 1.2, step_size: floa
         "runs": meta,
         "files": {k: str(v) for k, v in files.items()},
     }
-    files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
+    files["summary"].write_text(strict_json(summary))
     if not quiet:
         print(format_table(summary))
     return summary
-
-
-def _json_default(v):
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, Path):
-        return str(v)
-    return str(v)
 
 
 def format_table(s: dict) -> str:
@@ -521,11 +519,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                         help="master algorithm (default: jacobi)")
     parser.add_argument("--quiet", action="store_true", help="print nothing")
+    parser.add_argument("--build", choices=("python", "native"), default=None,
+                        help="FMUs of the shipped system: python (pythonfmu, the default) or native (C, "
+                             "build/fmus/native)")
 
 
 def run(args) -> int:
-    reproduce(args.out, system_path=args.system, algorithm=args.algorithm, progress=not args.quiet,
-              quiet=args.quiet)
+    """``ambex paper``: 0 when done, 1 if a run stopped on an FMU error, 2 for a bad option or file."""
+    from ..engine.fmi import ComponentError
+    from ..engine.run import SimulationError
+
+    if args.build is not None and args.system is not None:
+        print(f"ambex paper: --build applies to the shipped system only, not to --system {args.system}",
+              file=sys.stderr)
+        return 2
+    try:
+        reproduce(args.out, system_path=args.system, algorithm=args.algorithm, progress=not args.quiet,
+                  quiet=args.quiet, build=args.build)
+    except SimulationError as exc:
+        print(f"ambex paper: stopped: {exc}", file=sys.stderr)
+        return 1
+    except (ValueError, KeyError, ComponentError) as exc:
+        print(f"ambex paper: {exc.args[0] if isinstance(exc, KeyError) and exc.args else exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # --out not writable, --system missing, ...
+        print(f"ambex paper: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

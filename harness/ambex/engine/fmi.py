@@ -16,11 +16,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
 from ..fmubuild.shim import release_pythonfmu_libraries
+from .interface import FmuInterface, Variable, parse_bool, read_interface
 
 STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 
@@ -43,21 +44,34 @@ class ComponentError(RuntimeError):
         super().__init__(f"{component}: {function}{what}{where}{var}: {reason}")
 
 
-@dataclass(frozen=True)
-class Variable:
-    name: str
-    value_reference: int
-    type: str
-    causality: str
-    variability: str
-    unit: str | None
-    description: str | None
-
-
 _LIVE: "weakref.WeakSet[FmuComponent]" = weakref.WeakSet()
-# ctypes logger callbacks handed to FMUs are kept for the life of the process: pythonfmu's library is never
-# unloaded and may still hold a callback after its instance was freed.
+INT32 = (-2**31, 2**31 - 1)  # an FMI 2.0 Integer is a C int; ctypes would wrap larger values silently
+
+# The callback structs handed to FMUs are kept for the life of the process (pythonfmu's library is never
+# unloaded and may still hold one after its instance was freed). They share one logger, which finds the
+# component by its componentEnvironment through a weak reference: a kept struct keeps no component alive.
 _KEPT_CALLBACKS: list = []
+_BY_ENVIRONMENT: "weakref.WeakValueDictionary[int, FmuComponent]" = weakref.WeakValueDictionary()
+_NEXT_ENVIRONMENT = iter(range(1, 2**62))
+
+
+def _route_log(env, instance_name, status, category, message):
+    comp = _BY_ENVIRONMENT.get(env or 0)
+    if comp is not None:
+        comp._log(env, instance_name, status, category, message)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_route_log)
+
+# Instances of pythonfmu FMUs that were reset (fmi2Reset) instead of freed, by (folder, GUID, instance name).
+# pythonfmu 0.7.0 runs the model script anew at every fmi2Instantiate and never releases what that made
+# (about 20 kB per instance); fmi2Reset makes a fresh model object from the class it has. So a run after
+# the first takes its instances from here: memory stays flat over any number of runs in one process.
+_RESET_POOL: dict[tuple, list] = {}
+_POOL_LIMIT = 64  # instances kept in all; beyond that they are freed
+_POOL_LOCK = threading.Lock()
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(fmpy.free)
 _UNPACKED: dict[str, Path] = {}
 _UNPACK_ROOT: tempfile.TemporaryDirectory | None = None
 _UNPACK_LOCK = threading.Lock()
@@ -89,6 +103,14 @@ def _free_live_instances() -> None:
     # down under its feet (heap corruption at exit); free them while Python still runs.
     for comp in list(_LIVE):
         comp.terminate_and_free()
+    with _POOL_LOCK:
+        pooled = [inst for entries in _RESET_POOL.values() for inst, _ in entries]
+        _RESET_POOL.clear()
+    for inst in pooled:
+        try:
+            inst.freeInstance()
+        except Exception:
+            pass
     release_pythonfmu_libraries()
     if _UNPACK_ROOT is not None:
         try:
@@ -97,57 +119,33 @@ def _free_live_instances() -> None:
             pass
 
 
-class FmuComponent:
-    """A loaded FMU: its modelDescription, its variables by name, and an fmpy instance."""
+def _pool_size() -> int:
+    with _POOL_LOCK:
+        return sum(len(v) for v in _RESET_POOL.values())
 
-    def __init__(self, name: str, fmu_path: Path):
+
+class FmuComponent:
+    """A loaded FMU: its interface (modelDescription) and an fmpy instance."""
+
+    def __init__(self, name: str, fmu_path: Path, interface: FmuInterface | None = None):
         self.name = name
         self.fmu_path = Path(fmu_path)
-        if not self.fmu_path.is_file():
-            raise ComponentError(name, "load", None, None, [f"FMU file {self.fmu_path} does not exist"])
-        try:
-            self.md = read_model_description(str(self.fmu_path), validate=False)
-        except Exception as exc:  # not a zip, no modelDescription.xml, bad XML
-            raise ComponentError(name, "load", None, None, [f"{self.fmu_path} is not a readable FMU: {exc}"]) from None
-        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise ComponentError(name, "load", None, None,
-                                 [f"{self.fmu_path.name} is not an FMI 2.0 co-simulation FMU"])
-        self.guid = self.md.guid
-        self.model_name = self.md.modelName
-        self.variables: dict[str, Variable] = {}
-        for v in self.md.modelVariables:
-            self.variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
-                                              getattr(v, "unit", None) or (v.declaredType.unit if v.declaredType
-                                                                            is not None else None),
-                                              v.description)
-        self._feedthrough = self._read_feedthrough()
+        if interface is None:
+            try:
+                interface = read_interface(self.fmu_path)
+            except ValueError as exc:
+                raise ComponentError(name, "load", None, None, [str(exc)]) from None
+        self.interface = interface
+        self.guid = interface.guid
+        self.model_name = interface.model_name
+        self.variables: dict[str, Variable] = interface.variables
         self.unzip_dir: Path | None = None  # set when instantiated
         self.messages: deque[str] = deque(maxlen=20)
         self.warnings: list[str] = []
         self._instance: FMU2Slave | None = None
         self._callbacks = None
 
-    # ------------------------------------------------------------------ description
-    def _read_feedthrough(self) -> dict[str, set[str] | None]:
-        """Output name -> the inputs it depends on directly (None: all of them, FMI's default)."""
-        deps: dict[str, set[str] | None] = {}
-        for unknown in self.md.outputs:
-            if unknown.dependencies is None:
-                deps[unknown.variable.name] = None
-            else:
-                deps[unknown.variable.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
-        return deps
-
-    def inputs_affecting(self, output: str) -> set[str]:
-        """Inputs that `output` depends on within the same communication point."""
-        all_inputs = {n for n, v in self.variables.items() if v.causality == "input"}
-        deps = self._feedthrough.get(output, None)
-        return all_inputs if deps is None else deps & all_inputs
-
-    @property
-    def has_feedthrough(self) -> bool:
-        return any(self.inputs_affecting(o) for o in self._feedthrough)
-
+    # ------------------------------------------------------------------ description (see self.interface)
     def variable(self, name: str) -> Variable:
         try:
             return self.variables[name]
@@ -168,21 +166,31 @@ class FmuComponent:
             self.unzip_dir = unpacked(self.fmu_path)
         except Exception as exc:  # not a zip, unreadable, ...
             raise ComponentError(self.name, "unpack", None, None, [f"cannot unpack {self.fmu_path}: {exc}"]) from None
-        cb = fmi2CallbackFunctions()
-        self._logger_ref = fmi2CallbackLoggerTYPE(self._log)
-        cb.logger = self._logger_ref
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
-        # messages to the last one created.
-        self._callbacks = cb
-        _KEPT_CALLBACKS.append((cb, self._logger_ref))
-        inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
-                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        try:
-            inst.instantiate(callbacks=cb, loggingOn=False)
-        except Exception as exc:
-            raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
+        self._pool_key = ((str(self.unzip_dir), self.guid, self.name)
+                          if self.interface.generation_tool.startswith("PythonFMU") else None)
+        with _POOL_LOCK:
+            pooled = _RESET_POOL.get(self._pool_key) if self._pool_key else None
+            inst, env = pooled.pop() if pooled else (None, None)
+        if inst is None:
+            cb = fmi2CallbackFunctions()
+            cb.logger = _LOGGER
+            cb.allocateMemory = _ALLOCATE
+            cb.freeMemory = _FREE
+            # Not fmpy's addLoggerProxy: it keeps one logger per process, which would send every instance's
+            # messages to the last one created.
+            env = next(_NEXT_ENVIRONMENT)
+            cb.componentEnvironment = ctypes.c_void_p(env)
+            _BY_ENVIRONMENT[env] = self
+            self._callbacks = cb
+            _KEPT_CALLBACKS.append(cb)
+            inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
+                             modelIdentifier=self.interface.model_identifier, instanceName=self.name)
+            try:
+                inst.instantiate(callbacks=cb, loggingOn=False)
+            except Exception as exc:
+                raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
+        _BY_ENVIRONMENT[env] = self
+        self._env = env
         self._instance = inst
         _LIVE.add(self)
         dll = inst.dll
@@ -218,12 +226,14 @@ class FmuComponent:
                 if var.type == "Real":
                     self._instance.setReal([var.value_reference], [float(value)])
                 elif var.type in ("Integer", "Enumeration"):
+                    if isinstance(value, float) and not value.is_integer() or not INT32[0] <= int(value) <= INT32[1]:
+                        raise ValueError(f"{name} = {value!r} is not a 32-bit integer (an FMI 2.0 Integer)")
                     self._instance.setInteger([var.value_reference], [int(value)])
                 elif var.type == "Boolean":
-                    self._instance.setBoolean([var.value_reference], [_as_bool(value)])
+                    self._instance.setBoolean([var.value_reference], [parse_bool(value, name)])
                 elif var.type == "String":
                     self._instance.setString([var.value_reference], [str(value)])
-            except (ValueError, TypeError) as exc:
+            except (ValueError, TypeError, OverflowError) as exc:
                 raise ComponentError(self.name, f"fmi2Set{var.type}", None, None, [str(exc)], name) from None
             except Exception as exc:
                 raise ComponentError(self.name, f"fmi2Set{var.type}", None, getattr(exc, "status", None),
@@ -237,16 +247,6 @@ class FmuComponent:
         buf.read(time)
         return buf.values()
 
-    def save_state(self):
-        self.messages.clear()
-        return self._instance.getFMUstate()
-
-    def restore_state(self, state, time: float | None = None) -> None:
-        self.call("setFMUstate", time, state)
-
-    def free_state(self, state) -> None:
-        self._instance.freeFMUstate(state)
-
     def terminate_and_free(self) -> None:
         if self._instance is None:
             return
@@ -254,17 +254,46 @@ class FmuComponent:
             self._instance.terminate()
         except Exception:
             pass  # an FMU in error state may refuse; freeing it is what matters
+        if self._pool_key is not None and _pool_size() < _POOL_LIMIT:
+            try:
+                self._instance.reset()
+            except Exception:
+                pass
+            else:
+                with _POOL_LOCK:
+                    _RESET_POOL.setdefault(self._pool_key, []).append((self._instance, self._env))
+                self._instance = None
+                return
         try:
             self._instance.freeInstance()
         except Exception:
             pass
         self._instance = None
 
+    def native_entry_points(self) -> "NativeEntryPoints":
+        """The instance handle and the addresses of its fmi2DoStep/GetReal/SetReal, for a C loop that calls
+        them directly (engine.native); valid until the instance is freed."""
+        if self._instance is None:
+            raise RuntimeError(f"{self.name}: not instantiated")
+        return NativeEntryPoints(self._c, _address(self._do_step), _address(self._get_real), _address(self._set_real))
+
     def do_step(self, t: float, h: float) -> None:
         self.messages.clear()
         status = self._do_step(self._c, t, h, 1)
         if status > 1:
             self.check(status, "fmi2DoStep", t)
+
+
+@dataclass(frozen=True)
+class NativeEntryPoints:
+    component: int  # fmi2Component
+    do_step: int
+    get_real: int
+    set_real: int
+
+
+def _address(func) -> int:
+    return ctypes.cast(func, ctypes.c_void_p).value
 
 
 class Buffer:
@@ -317,6 +346,25 @@ class Buffer:
                 out[i] = vals[j] if kind != "Boolean" else bool(vals[j])
         return out
 
+    def real_view(self):
+        """A numpy view (no copy) of the values of a Real-only buffer, in `names` order."""
+        import numpy as np
+        if not self.real_only:
+            raise TypeError(f"{self.component.name}: buffer of {', '.join(self.names)} is not Real-only")
+        return np.ctypeslib.as_array(self.vals)
+
+    def address(self, name: str) -> int:
+        """Memory address of `name`'s value slot (a double for Real, an int otherwise)."""
+        vals, i = self.slot(name)
+        return ctypes.addressof(vals) + i * ctypes.sizeof(vals._type_)
+
+    def native_block(self) -> tuple[int, int, int]:
+        """(count, address of the value references, address of the values) of a Real-only buffer, for one
+        fmi2GetReal/fmi2SetReal call made from C."""
+        if not self.real_only:
+            raise TypeError(f"{self.component.name}: buffer of {', '.join(self.names)} is not Real-only")
+        return self.n, ctypes.addressof(self.vrs), ctypes.addressof(self.vals)
+
     def slot(self, name: str):
         """(value array, index) holding `name`, for wiring one buffer's slot to another's."""
         i = self.names.index(name)
@@ -328,14 +376,3 @@ class Buffer:
 
 def _kind(fmi_type: str) -> str:
     return "Integer" if fmi_type == "Enumeration" else fmi_type
-
-
-def _as_bool(value) -> bool:
-    if isinstance(value, str):
-        v = value.strip().lower()
-        if v in ("1", "true", "yes", "on"):
-            return True
-        if v in ("0", "false", "no", "off"):
-            return False
-        raise ValueError(f"{value!r} is not a Boolean (use true/false)")
-    return bool(value)

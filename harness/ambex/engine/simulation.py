@@ -10,10 +10,11 @@
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 
-from .fmi import FmuComponent
-from .execution import check_fit
+from .fmi import INT32, ComponentError
+from .interface import FmuInterface, check_fit, parse_bool, read_interface
 from .run import run_system
 from .observers import Results
 from .structure import SystemStructure
@@ -31,9 +32,9 @@ class Simulation:
     def components(self) -> list[str]:
         return [c.name for c in self.system.components]
 
-    def describe(self, component: str) -> FmuComponent:
+    def describe(self, component: str) -> FmuInterface:
         """The component's FMU as read from its modelDescription (variables, units, ModelStructure)."""
-        return FmuComponent(component, self.system.component(component).fmu_path)
+        return _interface(component, self.system.component(component).fmu_path)
 
     def set(self, name: str, value) -> None:
         """Set a parameter for the next runs: set("Component.variable", value)."""
@@ -41,7 +42,9 @@ class Simulation:
         if not var:
             raise ValueError(f"{name!r}: expected Component.variable")
         desc = self.describe(comp)
-        v = desc.variable(var)
+        v = desc.variables.get(var)
+        if v is None:
+            raise KeyError(f"{comp} ({desc.path.name}) has no variable {var!r}")
         if v.causality not in ("parameter", "input"):
             raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
         self.system.component(comp).parameters[var] = _typed(v.type, value, name)
@@ -54,26 +57,25 @@ class Simulation:
         of that name; the others are dropped and returned (they belonged to the old model).
         """
         candidate = self.system.replace_component(component, Path(fmu_path))
-        comps = {c.name: FmuComponent(c.name, c.fmu_path) for c in candidate.components}
-        new = comps[component]
+        interfaces = {c.name: _interface(c.name, c.fmu_path) for c in candidate.components}
+        new = interfaces[component]
         params = candidate.component(component).parameters
-        dropped = [p for p in params if p not in new.variables or new.variables[p].causality not in ("parameter",
-                                                                                                     "input")]
+        dropped = [p for p in params if p not in new.variables or not new.variables[p].settable]
         for p in dropped:
             del params[p]
-        check_fit(candidate, comps, [component])
+        check_fit(candidate, interfaces, [component])
         self.system = candidate
         return dropped
 
     def run(self, *, stop_time: float | None = None, step_size: float | None = None, start_time: float | None = None,
             algorithm: str = "jacobi", record: list[str] | None = None, decimation: int = 1,
             out_dir: Path | str | None = None, run_name: str = "results", progress: bool = False,
-            overrides: dict[str, dict] | None = None) -> Results:
-        """Run the system; see ambex.master.run_system."""
+            overrides: dict[str, dict] | None = None, keep_rows: bool = True) -> Results:
+        """Run the system; see ambex.engine.run.run_system (`keep_rows=False`: rows on disk only)."""
         return run_system(self.system, stop_time=stop_time, step_size=step_size, start_time=start_time,
                           algorithm=algorithm, record=record, decimation=decimation,
                           out_dir=Path(out_dir) if out_dir is not None else None, run_name=run_name,
-                          overrides=overrides, progress=progress)
+                          overrides=overrides, progress=progress, keep_rows=keep_rows)
 
 
 def load_system(path: Path | str) -> Simulation:
@@ -82,23 +84,47 @@ def load_system(path: Path | str) -> Simulation:
     return Simulation(read_system(Path(path)))
 
 
+def _interface(name: str, fmu_path: Path) -> FmuInterface:
+    try:
+        return read_interface(fmu_path)
+    except ValueError as exc:
+        raise ComponentError(name, "load", None, None, [str(exc)]) from None
+
+
 def _typed(fmi_type: str, value, name: str):
     try:
         if fmi_type == "Real":
-            return float(value)
+            number = float(value)
+            if not math.isfinite(number):  # also 1e400, which reads as inf
+                raise ValueError(f"{name}: {value!r} is not a finite number")
+            return number
         if fmi_type in ("Integer", "Enumeration"):
             if isinstance(value, str):
                 value = value.strip()
-                number = float(value)
-                if number != int(number):
+                try:
+                    number = int(value)
+                except ValueError:
+                    as_float = float(value)
+                    if not as_float.is_integer():
+                        raise ValueError from None
+                    number = int(as_float)
+            elif isinstance(value, float):
+                if not value.is_integer():
                     raise ValueError
-                return int(number)
-            if isinstance(value, float) and value != int(value):
-                raise ValueError
-            return int(value)
+                number = int(value)
+            else:
+                number = int(value)
+            if not INT32[0] <= number <= INT32[1]:
+                # ctypes would pass 4294967299 as 3: refuse instead of running another model
+                raise ValueError(f"{name}: {value!r} is outside the range of an FMI 2.0 Integer "
+                                 f"({INT32[0]} to {INT32[1]})")
+            return number
         if fmi_type == "Boolean":
-            from .fmi import _as_bool
-            return _as_bool(value)
+            return parse_bool(value, name)
         return str(value)
-    except (TypeError, ValueError):
+    except ValueError as exc:
+        if exc.args and str(exc.args[0]).startswith(f"{name}: "):
+            raise
+        raise ValueError(f"{name}: {value!r} is not a valid {fmi_type}") from None
+    except (TypeError, OverflowError):
         raise ValueError(f"{name}: {value!r} is not a valid {fmi_type}") from None
