@@ -31,6 +31,14 @@ FS = 20_000.0
 FR = 30.0
 
 
+# The synthetic signal below repeats bursts at one resonance exactly periodically in white noise; after
+# cepstral pre-whitening its fault family does not stand out (5 dB). Its kurtosis is 3.3, so the record
+# method analyses it in the kurtogram band, unwhitened (test_record_method_finds_the_synthetic_inner_race);
+# the other CLI tests ask for the classic envelope analysis of the most impulsive band (--band auto) so that
+# they test the options rather than the method.
+CLASSIC = ["--band", "auto"]
+
+
 def write_csv(path: Path, duration=0.6, sidecar=True, seed=0) -> Path:
     """Synthetic inner-race pedestal signal: 3 kHz bursts at BPFI, modulated at f_r, plus noise."""
     ff = fault_frequencies(BEARINGS["61901"], FR)
@@ -40,7 +48,7 @@ def write_csv(path: Path, duration=0.6, sidecar=True, seed=0) -> Path:
     x = np.zeros(n)
     tt = np.arange(int(0.012 * FS)) / FS
     burst = np.exp(-tt / 1.5e-3) * np.sin(2 * np.pi * 3000.0 * tt)
-    for t0 in np.arange(0.0, duration, 1.0 / ff.bpfi):
+    for t0 in np.arange(0.0, duration, 1.0 / ff.bpfi_hz):
         i = int(round(t0 * FS))
         seg = (1 + 0.5 * np.cos(2 * np.pi * FR * t0)) * burst[: n - i]
         x[i : i + seg.size] += seg
@@ -89,7 +97,7 @@ def test_mat_missing_signal_lists_keys(capsys):
 def test_csv_with_sidecar(tmp_path, capsys):
     csv = write_csv(tmp_path / "results.csv")
     js, png = tmp_path / "d.json", tmp_path / "d.png"
-    rc = diagnose_cmd.run(parse([csv, "--json", js, "--png", png]))
+    rc = diagnose_cmd.run(parse([csv, "--json", js, "--png", png, *CLASSIC]))
     out = capsys.readouterr().out
     assert rc == 0, out
     d = json.loads(js.read_text())
@@ -103,12 +111,23 @@ def test_csv_with_sidecar(tmp_path, capsys):
     assert png.is_file()
 
 
+def test_record_method_finds_the_synthetic_inner_race(tmp_path, capsys):
+    csv = write_csv(tmp_path / "results.csv")
+    js = tmp_path / "d.json"
+    assert diagnose_cmd.run(parse([csv, "--json", js])) == 0, capsys.readouterr().out
+    d = json.loads(js.read_text())
+    assert d["classification"] == "inner race" and d["input"]["method"].startswith("kurtogram band")
+    bpfi = fault_frequencies(BEARINGS["61901"], FR).bpfi_hz
+    line = next(ln for ln in d["candidates"]["inner race"]["lines"] if ln["label"] == "1xBPFI")
+    assert abs(line["found_hz"] - bpfi) <= d["resolution_hz"]
+
+
 def test_csv_time_window_and_geometry(tmp_path):
     csv = write_csv(tmp_path / "results.csv", duration=1.2)
     js = tmp_path / "d.json"
     # 61901 given explicitly as N,d_mm,D_mm,alpha_deg; window 0.6 s of the 1.2 s record (time starts at 0.6 s)
     rc = diagnose_cmd.run(parse([csv, "--geometry", "10,3.18,18,0", "--rpm", 1800, "--t-start", 1.2,
-                                 "--t-stop", 1.8, "--json", js]))
+                                 "--t-stop", 1.8, "--json", js, *CLASSIC]))
     assert rc == 0
     d = json.loads(js.read_text())
     assert d["n_samples"] == pytest.approx(0.6 * FS, abs=2)
@@ -151,7 +170,7 @@ def test_ambex_results_need_no_options(tmp_path, capsys):
     (tmp_path / "results.json").write_text(json.dumps(
         {"parameters": {"BearingPedestal": {"shaft_speed": 60 * FR, "dent_length": 2e-4}, "BiasCurrent": {}}}))
     js = tmp_path / "d.json"
-    assert diagnose_cmd.run(parse([csv, "--json", js])) == 0
+    assert diagnose_cmd.run(parse([csv, "--json", js, *CLASSIC])) == 0
     d = json.loads(js.read_text())
     assert d["input"]["signal"] == "BearingPedestal.a_y_p"
     assert d["input"]["rpm"] == 60 * FR
