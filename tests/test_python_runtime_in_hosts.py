@@ -323,7 +323,6 @@ def test_fmus_of_different_builds_keep_their_own_physics(open_fmu, tmp_path):
     process: each FMU computes with its own. Sharing a package name, the second would get the first's."""
     import shutil
 
-    import ambex_fmukit
     import ambex_model
     from ambex_model.parameters import STANDARD_GRAVITY
 
@@ -333,10 +332,12 @@ def test_fmus_of_different_builds_keep_their_own_physics(open_fmu, tmp_path):
     text = parameters.read_text()
     assert text.count('"g": STANDARD_GRAVITY,') == 1
     parameters.write_text(text.replace('"g": STANDARD_GRAVITY,', '"g": 1.62,'))  # m/s2 on the Moon
-    kit = Path(ambex_fmukit.__file__).parent
+    from ambex.bearing.build import bundled_packages
+
+    others = [p for p in bundled_packages() if p.name != "ambex_model"]  # the kit and the rest, unchanged
     earth = build_test_fmu(GRAVITY_PROBE.format(name="EarthProbe"), "EarthProbe", tmp_path / "earth")
     lunar = build_test_fmu(GRAVITY_PROBE.format(name="MoonProbe"), "MoonProbe", tmp_path / "lunar",
-                           packages=[moon, kit])
+                           packages=[moon, *others])
     first, second = open_fmu(earth), open_fmu(lunar)
     assert first.get("g") == STANDARD_GRAVITY == 9.81
     assert second.get("g") == 1.62
@@ -348,17 +349,16 @@ def test_numba_cache_keeps_builds_apart(tmp_path):
     does) share a numba cache folder: the second must not load code compiled for the first's module names."""
     import shutil
 
-    import ambex_fmukit
     from ambex.bearing.build import FMU_SRC, bundled_packages
     from ambex.fmubuild.builder import build_fmu
 
-    model, kit = bundled_packages()
+    model, kit, *others = bundled_packages()
     other_kit = tmp_path / "kit" / kit.name
     shutil.copytree(kit, other_kit, ignore=shutil.ignore_patterns("__pycache__"))
     with open(other_kit / "__init__.py", "a") as f:
         f.write("# another build\n")
     builds = [build_fmu(FMU_SRC / "ambex_amb_actuator.py", tmp_path / name, packages=packages)
-              for name, packages in (("first", [model, kit]), ("second", [model, other_kit]))]
+              for name, packages in (("first", [model, kit, *others]), ("second", [model, other_kit, *others]))]
     python = make_venv(tmp_path / "venv", ["fmpy", "numpy", "numba"])
     env = {**python_env(), "AMBEX_CACHE_DIR": str(tmp_path / "cache")}
     run = "import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=1e-3, step_size=5e-4); print(r['F_MY'][-1])"
@@ -370,3 +370,23 @@ def test_numba_cache_keeps_builds_apart(tmp_path):
     assert forces[0] == forces[1]  # the same physics
     # amb.py's kernels, cached once per build (package name), not shared between them
     assert len([p for p in (tmp_path / "cache" / "numba").iterdir() if p.name.startswith("amb-")]) == 2
+
+
+def test_requirements_and_version_come_from_the_one_place(fmu_paths):
+    """requirements.txt and the FMU version are the project's own (pyproject.toml), not typed again."""
+    import zipfile
+    from importlib.metadata import requires, version
+
+    from fmpy import read_model_description
+
+    import ambex
+
+    declared = {r.split(">")[0].split("=")[0]: r for r in requires("ambex") if ";" not in r}
+    for path in fmu_paths.values():
+        with zipfile.ZipFile(path) as z:
+            lines = z.read("resources/requirements.txt").decode().splitlines()
+        assert lines[0] == declared["numpy"]
+        assert lines[1].startswith(declared["numba"] + "  # recommended: ")
+        md = read_model_description(str(path))
+        assert md.coSimulation.needsExecutionTool is True
+        assert md.version == ambex.__version__ == version("ambex")

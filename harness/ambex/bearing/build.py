@@ -20,7 +20,7 @@ import ambex_model
 FMU_SRC = Path(ambex_model.__file__).resolve().parents[1]
 # The distributions an FMU needs at run time; their version specifiers come from pyproject.toml.
 FMU_REQUIRED = ("numpy",)
-FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-25x slower"}
+FMU_RECOMMENDED = {"numba": "without it the model runs as plain Python, 7-130x slower"}
 
 
 def native_sources() -> Path:
