@@ -3,11 +3,17 @@
 Every refusal must be fmi2Error naming the variable and the reason, never fmi2Fatal, a crash or a
 non-finite value returned with fmi2OK; a refused call must change nothing, which is shown by stepping the
 refused instance next to a twin that never saw the call (two paths, bit-for-bit equal).
+
+Every test runs against the Python and the native (C) build. The two serialize FMU states differently
+(JSON of named values; a checksummed byte layout, see fmu_src/native/ambex_fmi2.c), so crafted states are
+written in each build's own format: `NativeState` reads and writes the native one, checksum included, as an
+attacker who knows the format would.
 """
 from __future__ import annotations
 
 import json
 import math
+import struct
 
 import pytest
 
@@ -16,6 +22,7 @@ from test_fmus import expect_error
 
 PLANT, AMB, BIAS, BEARING, PEDESTAL = "BearingPedestal", "AmbActuator", "BiasCurrent", "Bearing", "Pedestal"
 H = 5e-5
+FMU_BUILDS = ("python", "native")
 RK4_REAL_AXIS_LIMIT = 2.785293563405282  # root of 1 + z/2 + z^2/6 + z^3/24 = 0: RK4 is stable on [-2.785, 0]
 
 
@@ -30,13 +37,65 @@ def outputs(inst):
     return inst.get_reals(inst.names("output", "Real"))
 
 
-def edited_state(inst, edit):
-    """The instance's serialized state, decoded, edited by `edit(doc)` and encoded again."""
+def serialized(inst) -> bytes:
     state = inst.fmu.getFMUstate()
-    doc = json.loads(bytes(inst.fmu.serializeFMUstate(state)).decode())
+    blob = bytes(inst.fmu.serializeFMUstate(state))
     inst.fmu.freeFMUstate(state)
+    return blob
+
+
+def edited_state(inst, edit):
+    """The instance's serialized state (Python build), decoded, edited by `edit(doc)` and encoded again."""
+    doc = json.loads(serialized(inst).decode())
     edit(doc)
     return json.dumps(doc).encode()
+
+
+def fnv1a(data: bytes) -> int:
+    h = 0xcbf29ce484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+class NativeState:
+    """The native build's state bytes: magic "AMBEXST\\0", u32 version, u32 length, char[32] model name,
+    u32 n_variables, u32 n_state, f64 time, f64 values by value reference, f64 internal state, u64 FNV-1a
+    of everything before (little-endian)."""
+
+    HEADER = struct.Struct("<8sII32sII")
+
+    def __init__(self, blob: bytes, names: list[str]):
+        magic, self.version, length, model, n_values, n_state = self.HEADER.unpack_from(blob)
+        assert magic == b"AMBEXST\0" and length == len(blob) and n_values == len(names)
+        assert struct.unpack_from("<Q", blob, len(blob) - 8)[0] == fnv1a(blob[:-8])
+        self.model = model.rstrip(b"\0").decode()
+        numbers = struct.unpack_from(f"<{1 + n_values + n_state}d", blob, self.HEADER.size)
+        self.time, self.values = numbers[0], dict(zip(names, numbers[1:1 + n_values]))
+        self.x = list(numbers[1 + n_values:])
+        self.names = names
+
+    def encode(self) -> bytes:
+        numbers = [self.time, *(self.values[n] for n in self.names), *self.x]
+        body = self.HEADER.pack(b"AMBEXST\0", self.version, 0, self.model.encode(), len(self.names), len(self.x))
+        body += struct.pack(f"<{len(numbers)}d", *numbers)
+        length = len(body) + 8
+        body = body[:12] + struct.pack("<I", length) + body[16:]
+        return body + struct.pack("<Q", fnv1a(body))
+
+
+def native_state(inst) -> NativeState:
+    names = [v.name for v in sorted(inst.md.modelVariables, key=lambda v: v.valueReference)]
+    assert [v.valueReference for v in sorted(inst.md.modelVariables, key=lambda v: v.valueReference)] \
+        == list(range(len(names)))  # the native value references are the table's indices
+    return NativeState(serialized(inst), names)
+
+
+def edited_native_state(inst, edit):
+    doc = native_state(inst)
+    assert doc.encode() == serialized(inst)  # the codec reads and writes the format exactly
+    edit(doc)
+    return doc.encode()
 
 
 def _set(key, value):
@@ -71,13 +130,49 @@ CRAFTED = [  # (FMU, edit of the decoded state, pattern of the refusal)
 ]
 
 
-@pytest.mark.parametrize("name, edit, pattern", CRAFTED, ids=[f"{c[0]}-{i}" for i, c in enumerate(CRAFTED)])
-def test_crafted_state_is_refused_and_changes_nothing(fmu_paths, open_fmu, name, edit, pattern):
-    victim = stepped(open_fmu, fmu_paths[name], 20, "victim")
-    twin = stepped(open_fmu, fmu_paths[name], 20, "twin")
-    blob = edited_state(victim, edit)
+
+
+def _value(key, value):
+    def edit(doc):
+        doc.values[key] = value
+    return edit
+
+
+def _attr(key, value):
+    return lambda doc: setattr(doc, key, value)
+
+
+# The same refusals in the native format: a value by value reference is a double there, so a type is wrong
+# when the double is not one of that type's values.
+CRAFTED_NATIVE = [
+    (BEARING, lambda d: setattr(d, "x", [math.nan] * len(d.x)), r"internal state holds values that are not finite"),
+    (PLANT, _attr("x", [1.0, math.inf] + [0.0] * 6), r"internal state holds values that are not finite"),
+    (PLANT, _value("n_balls", -5.0), r"n_balls = -5 is outside its allowed range: >= 3"),
+    (PLANT, _value("n_balls", 2.0**31 - 1), r"n_balls = 2147483647 is outside its allowed range: <= 200"),
+    (PLANT, _value("n_balls", 1e300), r"n_balls = 1e\+300 is not a Integer"),
+    (PLANT, _value("h_max", -1.0), r"h_max = -1\.0 s is outside its allowed range: > 0"),
+    (PLANT, _value("n_balls", 9.5), r"n_balls = 9\.5 is not a Integer"),
+    (PLANT, _value("R", 1e-3), r"R = 0\.001 is outside its allowed range: > r"),  # the model's joint check
+    (PEDESTAL, _attr("time", math.inf), r"time = inf s is not a finite number"),
+    (AMB, _value("F_MX", math.nan), r"F_MX = nan is not a finite number"),
+    (BIAS, _value("enabled", 0.5), r"enabled = 0\.5 is not a Boolean"),
+    (BIAS, _attr("model", "BearingPedestal"), r"belongs to 'BearingPedestal'"),
+]
+
+
+def crafted_cases():
+    return ([pytest.param("python", *c, id=f"python-{c[0]}-{i}") for i, c in enumerate(CRAFTED)]
+            + [pytest.param("native", *c, id=f"native-{c[0]}-{i}") for i, c in enumerate(CRAFTED_NATIVE)])
+
+
+@pytest.mark.parametrize("build, name, edit, pattern", crafted_cases())
+def test_crafted_state_is_refused_and_changes_nothing(request, open_fmu, build, name, edit, pattern):
+    path = request.getfixturevalue(f"{build}_fmu_dir") / f"{name}.fmu"
+    victim = stepped(open_fmu, path, 20, "victim")
+    twin = stepped(open_fmu, path, 20, "twin")
+    blob = (edited_state if build == "python" else edited_native_state)(victim, edit)
     expect_error(lambda: victim.fmu.setFMUstate(victim.fmu.deSerializeFMUstate(blob)), victim,
-                 r"fmi2SetFMUstate: refused, nothing restored", pattern)
+                 r"fmi2(Set|DeSerialize)FMUstate: refused, nothing restored", pattern)
     victim.log.clear()
     for _ in range(20):
         victim.step(H)
@@ -86,12 +181,24 @@ def test_crafted_state_is_refused_and_changes_nothing(fmu_paths, open_fmu, name,
     assert victim.log.errors() == []
 
 
-def test_unreadable_state_bytes_are_refused(fmu_paths, open_fmu):
+def test_unreadable_state_bytes_are_refused(fmu_build, fmu_paths, open_fmu):
     inst = stepped(open_fmu, fmu_paths[BEARING], 5, "bearing")
-    deep = b"[" * 100000 + b"]" * 100000  # deeper than the JSON reader recurses
-    for blob in (b"\xff\xfe", deep, b'{"format": "ambex-fmu-state/1", "model": "Bearing", "values": '
-                                   b'{"ys": {"__ndarray__": [1], "dtype": "object", "shape": [1]}}}'):
-        expect_error(lambda: inst.fmu.setFMUstate(inst.fmu.deSerializeFMUstate(blob)), inst, r"refused")
+    if fmu_build == "python":
+        deep = b"[" * 100000 + b"]" * 100000  # deeper than the JSON reader recurses
+        blobs = [(b"\xff\xfe", r"refused"), (deep, r"refused"),
+                 (b'{"format": "ambex-fmu-state/1", "model": "Bearing", "values": '
+                  b'{"ys": {"__ndarray__": [1], "dtype": "object", "shape": [1]}}}', r"refused")]
+    else:
+        good = serialized(inst)
+        flipped = bytearray(good)
+        flipped[len(good) // 2] ^= 0x10
+        other = native_state(inst)
+        other.x = other.x[:2]  # a consistent checksum, but not this model's layout
+        blobs = [(b"\xff\xfe", r"not an ambex FMU state \(too short\)"),
+                 (good[:-1], r"truncated"), (good + b"\0", r"truncated"),
+                 (bytes(flipped), r"checksum mismatch"), (other.encode(), r"another layout")]
+    for blob, pattern in blobs:
+        expect_error(lambda: inst.fmu.setFMUstate(inst.fmu.deSerializeFMUstate(blob)), inst, pattern)
     inst.step(H)
     assert all_finite(outputs(inst))
 
@@ -161,12 +268,19 @@ def test_pedestal_outside_rk4_stability_is_refused_at_the_first_step(fmu_paths, 
     assert all_finite(outputs(q)) and abs(q.get("y_p")) < 1e-5
 
 
-def test_calculated_parameter_overflow_is_an_error_not_fatal(fmu_paths, open_fmu):
+def test_calculated_parameter_overflow_is_an_error_not_fatal(fmu_build, fmu_paths, open_fmu):
+    """d_b = 1e300 m: the dent's depth on a ball of radius 5e299 m overflows (d_b^2), the frequencies need not."""
     p = open_fmu(fmu_paths[PLANT], initialize=False, instance_name="plant")
     p.setup()
     p.enter_init()
     p.set(d_b=1e300, D=1e301)
-    expect_error(lambda: p.get("f_BPFI"), p, r"f_BPFI")
+    expect_error(lambda: p.get("dent_depth"), p, r"dent_depth")
+    if fmu_build == "python":  # computes all characteristics at once, so the overflow reaches f_BPFI too
+        expect_error(lambda: p.get("f_BPFI"), p, r"f_BPFI")
+    else:  # BPFI = N f_s (1 + d_b/D cos alpha) / 2 with d_b/D = 0.1: finite
+        f_s = p.get("shaft_speed") / 60.0
+        expected = 0.5 * p.get("n_balls") * f_s * (1.0 + 0.1 * math.cos(p.get("alpha")))
+        assert abs(p.get("f_BPFI") / expected - 1.0) < 1e-12
 
 
 # ============================================================================ bounds of one call

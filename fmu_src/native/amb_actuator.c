@@ -57,6 +57,18 @@ static fmi2Status evaluate(AmbexInstance *inst)
                           "dx = %s m, dy = %s m, nominal gap s = %s m)", k, ambex_repr(inst, k == 1 ? f.gap1 : f.gap2),
                           k, ambex_repr(inst, v[V_dx]), ambex_repr(inst, v[V_dy]), ambex_repr(inst, v[V_s]));
     }
+    {
+        static const char *const names[6] = {"F_MX", "F_MY", "F_M1", "F_M2", "gap1", "gap2"};
+        const double values[6] = {f.fx, f.fy, f.f1, f.f2, f.gap1, f.gap2};
+        int k;
+        for (k = 0; k < 6; ++k)
+            if (!(fabs(values[k]) < 1e300)) /* not finite, or about to overflow in the importer's arithmetic */
+                return ambex_fail(inst, "%s = %s is not a finite number for i1 = %s A, i2 = %s A, dx = %s m, dy = %s m "
+                                  "(gaps %s, %s m): the currents are too large or the gaps too small for eqs. "
+                                  "(23)-(24)", names[k], ambex_repr(inst, values[k]), ambex_repr(inst, v[V_i1]),
+                                  ambex_repr(inst, v[V_i2]), ambex_repr(inst, v[V_dx]), ambex_repr(inst, v[V_dy]),
+                                  ambex_repr(inst, f.gap1), ambex_repr(inst, f.gap2));
+    }
     v[V_F_MX] = f.fx;
     v[V_F_MY] = f.fy;
     v[V_F_M1] = f.f1;

@@ -301,10 +301,13 @@ void fmi2FreeInstance(fmi2Component c)
     ambex_free(&copy, inst);
 }
 
-static fmi2Status wrong_mode(AmbexInstance *inst, const char *function)
+static const char *const mode_names[] = {"instantiated", "initialization mode", "stepping", "terminated"};
+
+static fmi2Status wrong_mode(AmbexInstance *inst, const char *function, const char *allowed)
 {
-    static const char *const names[] = {"instantiated", "initialization mode", "step mode", "terminated"};
-    return ambex_fail(inst, "%s may not be called in %s", function, names[inst->mode]);
+    return ambex_fail(inst, "%s is not allowed in %s (only in %s; the FMI 2.0 order is setupExperiment, "
+                      "enterInitializationMode, exitInitializationMode, doStep..., terminate)", function,
+                      mode_names[inst->mode], allowed);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -318,7 +321,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     if (!inst)
         return fmi2Error;
     if (inst->mode != AMBEX_INSTANTIATED)
-        return wrong_mode(inst, "fmi2SetupExperiment");
+        return wrong_mode(inst, "fmi2SetupExperiment", "instantiated");
     if (!isfinite(startTime))
         return ambex_fail(inst, "fmi2SetupExperiment: start time = %s s is outside its allowed range: a finite number",
                           ambex_repr(inst, startTime));
@@ -333,7 +336,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
     if (!inst)
         return fmi2Error;
     if (inst->mode != AMBEX_INSTANTIATED)
-        return wrong_mode(inst, "fmi2EnterInitializationMode");
+        return wrong_mode(inst, "fmi2EnterInitializationMode", "instantiated");
     inst->mode = AMBEX_INITIALIZATION_MODE;
     preview(inst);
     return fmi2OK;
@@ -346,7 +349,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (!inst)
         return fmi2Error;
     if (inst->mode != AMBEX_INITIALIZATION_MODE)
-        return wrong_mode(inst, "fmi2ExitInitializationMode");
+        return wrong_mode(inst, "fmi2ExitInitializationMode", "initialization mode");
     inst->what = "exitInitializationMode";
     status = ambex_model.pack(inst);
     if (status == fmi2OK)
@@ -365,7 +368,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
     if (!inst)
         return fmi2Error;
     if (inst->mode != AMBEX_STEP_MODE && inst->mode != AMBEX_INITIALIZATION_MODE)
-        return wrong_mode(inst, "fmi2Terminate");
+        return wrong_mode(inst, "fmi2Terminate", "initialization mode or stepping");
     inst->mode = AMBEX_TERMINATED;
     return fmi2OK;
 }
@@ -399,6 +402,10 @@ static fmi2Status get_values(fmi2Component c, const fmi2ValueReference vr[], siz
         if (r >= (fmi2ValueReference)ambex_model.n_variables || ambex_model.variables[r].type != type)
             return ambex_fail(inst, "%s: no %s variable has valueReference %u", function,
                               type == AMBEX_REAL ? "Real" : type == AMBEX_INTEGER ? "Integer" : "Boolean", r);
+        if (reals && !isfinite(inst->v[r])) /* never a non-finite number with fmi2OK */
+            return ambex_fail(inst, "%s: %s = %s%s%s is not a finite number; the parameters or inputs it follows from "
+                              "admit no value", function, ambex_model.variables[r].name, ambex_repr(inst, inst->v[r]),
+                              ambex_model.variables[r].unit[0] ? " " : "", ambex_model.variables[r].unit);
         if (reals)
             reals[k] = inst->v[r];
         else if (ints)
@@ -418,7 +425,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         const AmbexVariable *vars = ambex_model.variables;
         for (k = 0; k < nvr; ++k) {
             const fmi2ValueReference r = vr[k];
-            if (r >= (fmi2ValueReference)ambex_model.n_variables || vars[r].type != AMBEX_REAL)
+            if (r >= (fmi2ValueReference)ambex_model.n_variables || vars[r].type != AMBEX_REAL || !isfinite(inst->v[r]))
                 break;
             value[k] = inst->v[r];
         }
@@ -452,30 +459,41 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ------------------------------------------------------------------------------------------ set */
 
-/* Whether `var` may be set now with `value`; else the error, naming the variable and its range. */
-static fmi2Status check_set(AmbexInstance *inst, const AmbexVariable *var, double value)
+/* Whether `value` is in the range of the parameter or input `var`; else the error, naming both and the range
+ * (the checks of every set, also applied to each value of a restored FMU state). `prefix` starts the message. */
+static fmi2Status check_value(AmbexInstance *inst, const char *prefix, const AmbexVariable *var, double value)
 {
     const char *unit = var->unit;
     const char *space = unit[0] ? " " : "";
+    if (var->type == AMBEX_BOOLEAN)
+        return fmi2OK;
+    if (!isfinite(value))
+        return ambex_fail(inst, "%s%s = %s%s%s is outside its allowed range: a finite number", prefix, var->name,
+                          value_text(inst, var, value), space, unit);
+    if (var->bound == AMBEX_AT_LEAST && value < var->min)
+        return ambex_fail(inst, "%s%s = %s%s%s is outside its allowed range: >= %s%s%s", prefix, var->name,
+                          value_text(inst, var, value), space, unit, value_text(inst, var, var->min), space, unit);
+    if (var->bound == AMBEX_POSITIVE && !(value > 0.0))
+        return ambex_fail(inst, "%s%s = %s%s%s is outside its allowed range: > 0.0%s%s", prefix, var->name,
+                          value_text(inst, var, value), space, unit, space, unit);
+    if (var->has_max && value > var->max)
+        return ambex_fail(inst, "%s%s = %s%s%s is outside its allowed range: <= %s%s%s", prefix, var->name,
+                          value_text(inst, var, value), space, unit, value_text(inst, var, var->max), space, unit);
+    return fmi2OK;
+}
+
+/* Whether `var` may be set now with `value`; else the error, naming the variable and its range. */
+static fmi2Status check_set(AmbexInstance *inst, const char *function, const AmbexVariable *var, double value)
+{
     if (var->causality != AMBEX_PARAMETER && var->causality != AMBEX_INPUT)
         return ambex_fail(inst, "%s is %s %s and cannot be set", var->name,
                           var->causality == AMBEX_OUTPUT ? "an" : "a", causality_name(var->causality));
     if (inst->mode == AMBEX_TERMINATED)
-        return ambex_fail(inst, "%s cannot be set after fmi2Terminate (fmi2Reset first)", var->name);
+        return ambex_fail(inst, "%s is not allowed after fmi2Terminate (%s cannot be set; fmi2Reset first)", function,
+                          var->name);
     if (var->variability == AMBEX_FIXED && inst->initialized)
         return ambex_fail(inst, "%s is a fixed parameter and can only be set before initialization ends", var->name);
-    if (var->type == AMBEX_BOOLEAN)
-        return fmi2OK;
-    if (!isfinite(value))
-        return ambex_fail(inst, "%s = %s%s%s is outside its allowed range: a finite number", var->name,
-                          value_text(inst, var, value), space, unit);
-    if (var->bound == AMBEX_AT_LEAST && value < var->min)
-        return ambex_fail(inst, "%s = %s%s%s is outside its allowed range: >= %s%s%s", var->name,
-                          value_text(inst, var, value), space, unit, value_text(inst, var, var->min), space, unit);
-    if (var->bound == AMBEX_POSITIVE && !(value > 0.0))
-        return ambex_fail(inst, "%s = %s%s%s is outside its allowed range: > 0.0%s%s", var->name,
-                          value_text(inst, var, value), space, unit, space, unit);
-    return fmi2OK;
+    return check_value(inst, "", var, value);
 }
 
 #define AMBEX_SET_BATCH 64
@@ -509,7 +527,7 @@ static fmi2Status set_values(fmi2Component c, const fmi2ValueReference vr[], siz
         if (r >= (fmi2ValueReference)ambex_model.n_variables || ambex_model.variables[r].type != type)
             return ambex_fail(inst, "%s: no %s variable has valueReference %u", function,
                               type == AMBEX_REAL ? "Real" : type == AMBEX_INTEGER ? "Integer" : "Boolean", r);
-        status = check_set(inst, &ambex_model.variables[r], value);
+        status = check_set(inst, function, &ambex_model.variables[r], value);
         if (status != fmi2OK)
             return status;
     }
@@ -576,7 +594,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 static uint64_t fnv1a(const unsigned char *p, size_t n)
 {
-    uint64_t h = 1469598103934665603ull;
+    uint64_t h = 14695981039346656037ull; /* the FNV-1a 64-bit offset basis */
     size_t i;
     for (i = 0; i < n; ++i) {
         h ^= p[i];
@@ -611,32 +629,72 @@ static void write_state(AmbexInstance *inst, unsigned char *p)
     memcpy(p + size - 8, &sum, 8);
 }
 
+static void read_state(AmbexInstance *inst, const unsigned char *p)
+{
+    memcpy(&inst->time, p + STATE_HEADER, 8);
+    memcpy(inst->v, p + STATE_HEADER + 8, 8 * (size_t)ambex_model.n_variables);
+    memcpy(inst->x, p + STATE_HEADER + 8 + 8 * (size_t)ambex_model.n_variables, 8 * (size_t)ambex_model.n_state);
+}
+
 /* Whether `p` (of `size` bytes) is a state of this model; else the error, saying what is wrong. */
 static fmi2Status check_state(AmbexInstance *inst, const char *function, const unsigned char *p, size_t size)
 {
     char name[STATE_NAME + 1];
     uint64_t sum;
     if (!p || size < STATE_HEADER + 16 || memcmp(p, STATE_MAGIC, 8) != 0)
-        return ambex_fail(inst, "%s: not an ambex FMU state (%s)", function,
+        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state (%s)", function,
                           !p ? "NULL" : size < STATE_HEADER + 16 ? "too short" : "no ambex header");
     if (get_u32(p + 8) != STATE_VERSION)
-        return ambex_fail(inst, "%s: not an ambex FMU state of format version %u (it has version %u)", function,
+        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state of format version %u (it has version %u)", function,
                           STATE_VERSION, get_u32(p + 8));
     if (get_u32(p + 12) != size)
-        return ambex_fail(inst, "%s: not an ambex FMU state: %lu bytes where its header says %lu (truncated?)",
+        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state: %lu bytes where its header says %lu (truncated?)",
                           function, (unsigned long)size, (unsigned long)get_u32(p + 12));
     memcpy(&sum, p + size - 8, 8);
     if (sum != fnv1a(p, size - 8))
-        return ambex_fail(inst, "%s: not an ambex FMU state: checksum mismatch (the bytes were changed)", function);
+        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state: checksum mismatch (the bytes were changed)", function);
     memcpy(name, p + 16, STATE_NAME);
     name[STATE_NAME] = '\0';
     if (strcmp(name, ambex_model.model_name) != 0)
-        return ambex_fail(inst, "%s: the state belongs to '%s', not '%s'", function, name, ambex_model.model_name);
+        return ambex_fail(inst, "%s: refused, nothing restored: the state belongs to '%s', not '%s'", function, name, ambex_model.model_name);
     if (get_u32(p + 16 + STATE_NAME) != (uint32_t)ambex_model.n_variables ||
         get_u32(p + 20 + STATE_NAME) != (uint32_t)ambex_model.n_state || size != state_size())
-        return ambex_fail(inst, "%s: the state of '%s' has another layout (%u values, %u state) than this build "
+        return ambex_fail(inst, "%s: refused, nothing restored: the state of '%s' has another layout (%u values, %u state) than this build "
                           "(%d, %d)", function, name, get_u32(p + 16 + STATE_NAME), get_u32(p + 20 + STATE_NAME),
                           ambex_model.n_variables, ambex_model.n_state);
+    return fmi2OK;
+}
+
+/* Whether every value of the state `p` (already checked by check_state) passes the checks of a set, its other
+ * numbers are finite and each Integer or Boolean is one; else the error naming the first that does not. */
+static fmi2Status check_state_values(AmbexInstance *inst, const unsigned char *p)
+{
+    static const char *const prefix = "fmi2SetFMUstate: refused, nothing restored: ";
+    const AmbexVariable *vars = ambex_model.variables;
+    double time, value;
+    int k;
+    memcpy(&time, p + STATE_HEADER, 8);
+    if (!isfinite(time))
+        return ambex_fail(inst, "%stime = %s s is not a finite number", prefix, ambex_repr(inst, time));
+    for (k = 0; k < ambex_model.n_variables; ++k) {
+        const AmbexVariable *var = &vars[k];
+        memcpy(&value, p + STATE_HEADER + 8 + 8 * (size_t)k, 8);
+        if ((var->type == AMBEX_INTEGER && !(fabs(value) <= 2147483647.0 && value == floor(value))) ||
+            (var->type == AMBEX_BOOLEAN && value != 0.0 && value != 1.0))
+            return ambex_fail(inst, "%s%s = %s is not a %s", prefix, var->name, ambex_repr(inst, value),
+                              var->type == AMBEX_INTEGER ? "Integer" : "Boolean");
+        if (var->causality == AMBEX_PARAMETER || var->causality == AMBEX_INPUT) {
+            if (check_value(inst, prefix, var, value) != fmi2OK)
+                return fmi2Error;
+        } else if (!isfinite(value)) {
+            return ambex_fail(inst, "%s%s = %s is not a finite number", prefix, var->name, ambex_repr(inst, value));
+        }
+    }
+    for (k = 0; k < ambex_model.n_state; ++k) {
+        memcpy(&value, p + STATE_HEADER + 8 * (1 + (size_t)ambex_model.n_variables + (size_t)k), 8);
+        if (!isfinite(value))
+            return ambex_fail(inst, "%sthe internal state holds values that are not finite", prefix);
+    }
     return fmi2OK;
 }
 
@@ -686,27 +744,36 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     AmbexInstance *inst = checked(c);
     StateBox *box = as_box(FMUstate);
-    const unsigned char *p;
     fmi2Status status;
     if (!inst)
         return fmi2Error;
     if (!box)
         return ambex_fail(inst, "fmi2SetFMUstate: not an ambex FMU state");
     status = check_state(inst, "fmi2SetFMUstate", box->bytes, box->size);
+    if (status == fmi2OK)
+        status = check_state_values(inst, box->bytes);
     if (status != fmi2OK)
         return status;
-    p = box->bytes;
-    memcpy(&inst->time, p + STATE_HEADER, 8);
-    memcpy(inst->v, p + STATE_HEADER + 8, 8 * (size_t)ambex_model.n_variables);
-    memcpy(inst->x, p + STATE_HEADER + 8 + 8 * (size_t)ambex_model.n_variables, 8 * (size_t)ambex_model.n_state);
-    if (inst->initialized) {
-        inst->what = "fmi2SetFMUstate";
+    if (inst->initialized) { /* the model's checks of the values together, on the restored values */
+        StateBox *previous = new_box(inst, state_size());
+        if (!previous)
+            return ambex_fail(inst, "fmi2SetFMUstate: refused, nothing restored: out of memory");
+        write_state(inst, previous->bytes);
+        read_state(inst, box->bytes);
+        inst->what = "fmi2SetFMUstate: refused, nothing restored";
         status = ambex_model.pack(inst);
-        if (status != fmi2OK)
-            return status;
+        if (status != fmi2OK) { /* back to the values before the call, and what pack derives from them */
+            read_state(inst, previous->bytes);
+            inst->previewing = 1;
+            ambex_model.pack(inst);
+            inst->previewing = 0;
+        }
+        ambex_free(inst, previous);
+    } else {
+        read_state(inst, box->bytes);
     }
     calculate(inst);
-    return fmi2OK;
+    return status;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
@@ -815,13 +882,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!inst)
         return fmi2Error;
     if (!inst->initialized || inst->mode != AMBEX_STEP_MODE) {
-        if (inst->mode == AMBEX_TERMINATED)
-            return wrong_mode(inst, "fmi2DoStep");
-        return ambex_fail(inst, "doStep before initialization ended successfully (see the earlier error)");
+        if (inst->mode == AMBEX_INITIALIZATION_MODE)
+            return ambex_fail(inst, "doStep before initialization ended successfully (see the earlier error)");
+        return wrong_mode(inst, "fmi2DoStep", "stepping");
     }
     if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0))
         return ambex_fail(inst, "communication step size = %s s is outside its allowed range: > 0 s",
                           ambex_repr(inst, communicationStepSize));
+    if (!isfinite(currentCommunicationPoint))
+        return ambex_fail(inst, "communication point = %s s is outside its allowed range: a finite number",
+                          ambex_repr(inst, currentCommunicationPoint));
     if (!(fabs(currentCommunicationPoint - inst->time) <= 1e-9 * (fabs(inst->time) > 1.0 ? fabs(inst->time) : 1.0)))
         return ambex_fail(inst, "doStep at t = %s s, but the FMU is at t = %s s (restore a saved FMU state to go back "
                           "in time)", ambex_repr(inst, currentCommunicationPoint), ambex_repr(inst, inst->time));

@@ -29,6 +29,8 @@ typedef struct {
     double start;      /* start value (parameters, inputs); outputs start at 0 */
     AmbexBound bound;
     double min;        /* with AMBEX_AT_LEAST */
+    int has_max;       /* an inclusive maximum besides the bound (the modelDescription's max) */
+    double max;
 } AmbexVariable;
 
 typedef struct AmbexInstance AmbexInstance;

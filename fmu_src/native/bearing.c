@@ -1,6 +1,7 @@
 /* Bearing: the shaft (eqs. 18-19) in the ball bearing with an inner-race dent (eqs. 1-17), against a
  * given pedestal motion; the plant of BearingPedestal cut at the bearing. The native twin of
  * fmu_src/ambex_bearing.py (which explains the first-order hold of the pedestal motion). */
+#include <math.h>
 #include <string.h>
 
 #include "ambex_fmi2.h"
@@ -15,8 +16,8 @@ enum { V_bearing, V_n_balls, V_R, V_r, V_d_b, V_D, V_alpha, V_K_b, V_r_0, V_m_s,
     V_v_y_s, V_dx_sp, V_dy_sp, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
-    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0},
-    {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0},
+    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0, 1, 61901.0},
+    {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0, 1, AMBEX_MAX_BALLS},
     {"R", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.01059, AMBEX_POSITIVE, 0.0},
     {"r", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00741, AMBEX_POSITIVE, 0.0},
     {"d_b", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00318, AMBEX_POSITIVE, 0.0},
@@ -29,13 +30,13 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0},
     {"dent_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0002, AMBEX_AT_LEAST, 0.0},
     {"dent_phase", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
-    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
     {"defect1_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
     {"defect1_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
     {"defect2_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
     {"defect2_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
     {"defect3_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
     {"defect3_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
     {"shaft_speed", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rpm", 1800.0, AMBEX_AT_LEAST, 0.0},
@@ -96,7 +97,10 @@ static AmbexPlantValues plant_values(const double *v)
 static fmi2Status pack(AmbexInstance *inst)
 {
     const AmbexPlantValues p = plant_values(inst->v);
-    return ambex_plant_pack(inst, &p);
+    const fmi2Status status = ambex_plant_pack(inst, &p);
+    if (status == fmi2OK) /* the shaft's damping alone: the pedestal is another FMU */
+        ((AmbexPlantData *)inst->data)->h_stable = ambex_rk4_stable_step(p.m_s, 0.0, p.c_s);
+    return status;
 }
 
 static void outputs(AmbexInstance *inst)
@@ -113,15 +117,25 @@ static void outputs(AmbexInstance *inst)
     v[V_dy_sp] = x[1] - x[7];
 }
 
-/* outputs at the current time from the state and the displacement inputs (direct feedthrough) */
-static void contact(AmbexInstance *inst)
+/* outputs at the current time from the state and the displacement inputs (direct feedthrough); a force that
+ * is not finite (or about to overflow in the importer's arithmetic) is refused, the state unchanged */
+static fmi2Status contact(AmbexInstance *inst)
 {
     AmbexPlantData *d = (AmbexPlantData *)inst->data;
     double *x = inst->x;
-    ambex_shaft_contact(inst->time, x, inst->v[V_x_p], inst->v[V_y_p], &d->bearing, &x[4], &x[5]);
+    double fbx, fby;
+    ambex_shaft_contact(inst->time, x, inst->v[V_x_p], inst->v[V_y_p], &d->bearing, &fbx, &fby);
+    if (!(fabs(fbx) + fabs(fby) < 1e300))
+        return ambex_fail(inst, "F_bx, F_by = %s, %s N are not finite for the pedestal at x_p = %s m, y_p = %s m "
+                          "(shaft at %s, %s m): check the inputs", ambex_repr(inst, fbx), ambex_repr(inst, fby),
+                          ambex_repr(inst, inst->v[V_x_p]), ambex_repr(inst, inst->v[V_y_p]), ambex_repr(inst, x[0]),
+                          ambex_repr(inst, x[1]));
+    x[4] = fbx;
+    x[5] = fby;
     x[6] = inst->v[V_x_p];
     x[7] = inst->v[V_y_p];
     outputs(inst);
+    return fmi2OK;
 }
 
 static fmi2Status start(AmbexInstance *inst)
@@ -130,18 +144,15 @@ static fmi2Status start(AmbexInstance *inst)
     memset(x, 0, sizeof(double) * N_STATE);
     x[0] = inst->v[V_x_s0];
     x[1] = inst->v[V_y_s0];
-    contact(inst);
-    return fmi2OK;
+    return contact(inst);
 }
 
 static fmi2Status on_set(AmbexInstance *inst, const fmi2ValueReference vr[], size_t n)
 {
     size_t k;
     for (k = 0; k < n; ++k)
-        if (vr[k] == V_x_p || vr[k] == V_y_p) {
-            contact(inst);
-            break;
-        }
+        if (vr[k] == V_x_p || vr[k] == V_y_p)
+            return contact(inst);
     return fmi2OK;
 }
 
@@ -152,13 +163,28 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
     const double h_max = v[V_h_max];
     const double motion[4] = {v[V_x_p], v[V_y_p], v[V_v_x_p], v[V_v_y_p]};
     long n;
-    double h;
+    double h, before[N_STATE];
+    int status;
     if (!ambex_substeps(step_size, h_max, &n, &h))
         return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+06 internal steps "
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
-    if (ambex_advance_shaft(inst->x, t, n, h, &d->bearing, &d->masses, motion, v[V_pedestal_linear] != 0.0 ? 1.0 : 0.0,
-                            v[V_F_MX], v[V_F_MY], inst->x + 4) != 0)
+    if (h > d->h_stable) /* RK4 would amplify the shaft's motion: numbers, not physics */
+        return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is stable "
+                             "for the shaft's damping (m_s = %s kg, c_s = %s N.s/m); reduce h_max (now %s s)",
+                             ambex_repr(inst, h), d->h_stable, ambex_repr(inst, v[V_m_s]), ambex_repr(inst, v[V_c_s]),
+                             ambex_repr(inst, h_max));
+    memcpy(before, inst->x, sizeof before);
+    status = ambex_advance_shaft(inst->x, t, n, h, &d->bearing, &d->masses, motion,
+                                 v[V_pedestal_linear] != 0.0 ? 1.0 : 0.0, v[V_F_MX], v[V_F_MY], inst->x + 4);
+    if (status == 0 && !(fabs(inst->x[4]) + fabs(inst->x[5]) < 1e300)) { /* a finite state, an overflowing force */
+        const double fbx = inst->x[4], fby = inst->x[5];
+        memcpy(inst->x, before, sizeof before);
+        return ambex_fail(inst, "F_bx, F_by = %s, %s N are not finite at t = %s s for the pedestal at x_p = %s m, "
+                          "y_p = %s m: check the inputs", ambex_repr(inst, fbx), ambex_repr(inst, fby),
+                          ambex_repr(inst, t + step_size), ambex_repr(inst, v[V_x_p]), ambex_repr(inst, v[V_y_p]));
+    }
+    if (status != 0) /* the kernel leaves the state as it was */
         return ambex_fail(inst, "the state stopped being finite between t = %s s and %s s; reduce h_max (now %s s) or "
                           "the communication step, or check the inputs (x_p = %s m, y_p = %s m)", ambex_repr(inst, t),
                           ambex_repr(inst, t + step_size), ambex_repr(inst, h_max), ambex_repr(inst, v[V_x_p]),

@@ -15,8 +15,8 @@ enum { V_bearing, V_n_balls, V_R, V_r, V_d_b, V_D, V_alpha, V_K_b, V_r_0, V_m_s,
     V_v_y_s, V_v_x_p, V_v_y_p, V_a_x_p, V_a_y_p, V_F_bx, V_F_by, V_dx_sp, V_dy_sp, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
-    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0},
-    {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0},
+    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0, 1, 61901.0},
+    {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0, 1, AMBEX_MAX_BALLS},
     {"R", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.01059, AMBEX_POSITIVE, 0.0},
     {"r", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00741, AMBEX_POSITIVE, 0.0},
     {"d_b", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00318, AMBEX_POSITIVE, 0.0},
@@ -32,13 +32,13 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0},
     {"dent_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0002, AMBEX_AT_LEAST, 0.0},
     {"dent_phase", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
-    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
     {"defect1_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
     {"defect1_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
     {"defect2_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
     {"defect2_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
+    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
     {"defect3_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
     {"defect3_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
     {"shaft_speed", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rpm", 1800.0, AMBEX_AT_LEAST, 0.0},
@@ -98,7 +98,13 @@ static AmbexPlantValues plant_values(const double *v)
 static fmi2Status pack(AmbexInstance *inst)
 {
     const AmbexPlantValues p = plant_values(inst->v);
-    return ambex_plant_pack(inst, &p);
+    const fmi2Status status = ambex_plant_pack(inst, &p);
+    if (status == fmi2OK) { /* the pedestal's modes and the shaft's damping */
+        const double pedestal = ambex_rk4_stable_step(p.m_p, p.K_p, p.c_p);
+        const double shaft = ambex_rk4_stable_step(p.m_s, 0.0, p.c_s);
+        ((AmbexPlantData *)inst->data)->h_stable = pedestal < shaft ? pedestal : shaft;
+    }
+    return status;
 }
 
 /* outputs from the state and the end-of-step accelerations and forces */
@@ -147,6 +153,11 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
         return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+06 internal steps "
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
+    if (h > ((AmbexPlantData *)inst->data)->h_stable) /* RK4 would amplify a mode: numbers, not physics */
+        return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is stable "
+                             "for the pedestal (m_p, K_p, c_p) and the shaft's damping (m_s, c_s); reduce h_max "
+                             "(now %s s)", ambex_repr(inst, h), ((AmbexPlantData *)inst->data)->h_stable,
+                             ambex_repr(inst, h_max));
     if (advance(inst, t, n, h) != fmi2OK) /* the state is left as it was */
         return ambex_fail(inst, "the state stopped being finite between t = %s s and %s s; reduce h_max (now %s s) or "
                           "check the parameters", ambex_repr(inst, t), ambex_repr(inst, t + step_size),

@@ -34,6 +34,7 @@ static const AmbexVariable variables[N_VARIABLES] = {
 
 typedef struct {
     AmbexPlantMasses masses;
+    double h_stable; /* largest stable RK4 step [s] for m_p, K_p, c_p */
 } PedestalData;
 
 static void free_pedestal(AmbexInstance *inst)
@@ -59,6 +60,7 @@ static fmi2Status pack(AmbexInstance *inst)
     d->masses.pedestal_stiffness = v[V_K_p];
     d->masses.pedestal_damping = v[V_c_p];
     d->masses.gravity = v[V_g];
+    d->h_stable = ambex_rk4_stable_step(v[V_m_p], v[V_K_p], v[V_c_p]);
     return fmi2OK;
 }
 
@@ -105,6 +107,11 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
         return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+06 internal steps "
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
+    if (h > d->h_stable) /* RK4 would amplify the pedestal's motion: numbers, not physics */
+        return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is stable "
+                             "for m_p = %s kg, K_p = %s N/m, c_p = %s N.s/m; reduce h_max (now %s s)",
+                             ambex_repr(inst, h), d->h_stable, ambex_repr(inst, v[V_m_p]), ambex_repr(inst, v[V_K_p]),
+                             ambex_repr(inst, v[V_c_p]), ambex_repr(inst, h_max));
     if (ambex_advance_pedestal(inst->x, n, h, &d->masses, v[V_F_bx], v[V_F_by]) != 0)
         return ambex_fail(inst, "the state stopped being finite between t = %s s and %s s; check the inputs "
                           "(F_bx = %s N, F_by = %s N)", ambex_repr(inst, t), ambex_repr(inst, t + step_size),

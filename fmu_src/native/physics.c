@@ -1,6 +1,7 @@
 /* Physics of the ambex model in C99; see physics.h. Each function names the Python function it ports. */
 #include "physics.h"
 
+#include <complex.h>
 #include <math.h>
 
 /* ---------------------------------------------------------------- kinematics */
@@ -393,4 +394,44 @@ int ambex_advance_pedestal(double *y, long n, double h, const AmbexPlantMasses *
         }
     }
     return 0;
+}
+
+/* RK4's growth factor per step for dy/dt = lambda y, z = lambda h: the Taylor polynomial of exp(z) to z^4. */
+static double complex rk4_amplification(double complex z)
+{
+    return 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
+}
+
+/* The modes are lambda = (-c +- sqrt(c^2 - 4 m k)) / (2 m); an overdamped mode (c^2 >> 4 m k) has lambda ~ -c/m,
+ * so the bound tends to 2.785 m/c, an undamped one to 2 sqrt(2) sqrt(m/k). */
+double ambex_rk4_stable_step(double mass_kg, double stiffness_n_per_m, double damping_n_s_per_m)
+{
+    const double complex root = csqrt(damping_n_s_per_m * damping_n_s_per_m - 4.0 * mass_kg * stiffness_n_per_m +
+                                      0.0 * I);
+    const double complex all[2] = {(-damping_n_s_per_m + root) / (2.0 * mass_kg),
+                                   (-damping_n_s_per_m - root) / (2.0 * mass_kg)};
+    double complex modes[2];
+    double lo = 0.0, hi, fastest = 0.0;
+    int n = 0, i, k;
+    for (i = 0; i < 2; ++i)
+        if (cabs(all[i]) > 0.0)
+            modes[n++] = all[i];
+    if (n == 0)
+        return INFINITY;
+    for (i = 0; i < n; ++i)
+        if (cabs(modes[i]) > fastest)
+            fastest = cabs(modes[i]);
+    hi = 4.0 / fastest; /* beyond |z| = 3 RK4 is unstable in every direction */
+    for (k = 0; k < 60; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        int stable = 1;
+        for (i = 0; i < n; ++i)
+            if (!(cabs(rk4_amplification(modes[i] * mid)) <= 1.0 + 1e-12))
+                stable = 0;
+        if (stable)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return lo;
 }

@@ -15,6 +15,9 @@
 #define AMBEX_RPM (2.0 * AMBEX_PI / 60.0)
 /* Largest number of RK4 steps in one communication step (ambex_model.dynamics.MAX_SUBSTEPS). */
 #define AMBEX_MAX_SUBSTEPS 1000000.0
+/* Most balls a bearing may have (ambex_model.parameters.MAX_BALLS): keeps one internal step, and the
+ * memory of an instance, bounded. */
+#define AMBEX_MAX_BALLS 200.0
 /* Room in the defect table; a model declares at most this many localized defects. */
 #define AMBEX_MAX_DEFECTS 8
 
@@ -100,5 +103,10 @@ void ambex_shaft_contact(double t, const double *ys, double xp, double yp, Ambex
 int ambex_advance_pedestal(double *yp, long n, double h, const AmbexPlantMasses *m, double fbx, double fby);
 void ambex_pedestal_acceleration(const double *yp, const AmbexPlantMasses *m, double fbx, double fby,
                                  double *ax, double *ay);
+
+/* Largest internal step [s] for which RK4 does not amplify the modes of m x'' + c x' + k x = 0
+ * (ambex_model.dynamics.rk4_stable_step): bisection on |R(lambda h)| <= 1 for both modes; INFINITY if neither
+ * mode moves. */
+double ambex_rk4_stable_step(double mass_kg, double stiffness_n_per_m, double damping_n_s_per_m);
 
 #endif

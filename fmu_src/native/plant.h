@@ -28,6 +28,7 @@ int ambex_plant_apply_preset(AmbexPlantValues *v);
 typedef struct {
     AmbexBearing bearing;
     AmbexPlantMasses masses;
+    double h_stable; /* largest stable RK4 step [s], set by the model after ambex_plant_pack */
     double storage[]; /* 4 * n_balls doubles behind the bearing's ball arrays */
 } AmbexPlantData;
 
