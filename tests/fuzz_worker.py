@@ -10,10 +10,11 @@ program gets a fresh instance. Operations:
     ["set", name, value]  ["get"]  ["save"]  ["restore", k]  ["restore_edited", k, edit]
 
 `edit` changes the k-th saved state's serialized JSON: ["drop", key], ["put", key, value] or
-["array", key, list]. A result is {"status": s} (0 OK ... 4 Fatal), with "values" for get and, for a set
+["array", key, list]; for the native build the same edits in its byte format (see `edited_native`). A result is {"status": s} (0 OK ... 4 Fatal), with "values" for get and, for a set
 or restore that was refused, "changed": whether the outputs differ from before the call.
 """
 import json
+import struct
 import sys
 from ctypes import byref, c_void_p
 
@@ -24,6 +25,9 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
 from ambex.engine.fmi import unpacked
+from native_state import NativeState
+
+NATIVE_MAGIC = b"AMBEXST\0"
 
 WORST = [0]
 
@@ -54,6 +58,47 @@ def call(f, *args):
     except FMICallException as exc:
         value, status = None, exc.status
     return max(status, WORST[0]), value
+
+
+def edited(md, blob: bytes, edit) -> bytes:
+    """The serialized state `blob` with `edit` applied, in the build's own format (JSON or native bytes)."""
+    if blob.startswith(NATIVE_MAGIC):
+        return edited_native(NativeState.of(blob, md), blob, edit)
+    doc = json.loads(blob.decode())
+    values = doc["values"]
+    if edit[0] == "drop":
+        values.pop(edit[1], None)
+    elif edit[0] == "put":
+        values[edit[1]] = edit[2]
+    else:
+        values[edit[1]] = {"__ndarray__": edit[2], "dtype": "float64", "shape": [len(edit[2])]}
+    return json.dumps(doc).encode()
+
+
+def edited_native(doc: NativeState, blob: bytes, edit) -> bytes:
+    """The same edits where every value is a double: a dropped value or an unknown key changes the layout, a
+    value that is no number changes a byte without the checksum, the Python build's array names stand for the
+    internal state."""
+    kind, key = edit[0], edit[1]
+    if kind == "drop":
+        if key == "time":
+            return blob[:-8]
+        doc.values.pop(key, None)
+    elif kind == "array":
+        doc.x = [float(v) for v in edit[2]]
+    elif not isinstance(edit[2], (int, float)) or isinstance(edit[2], bool):
+        damaged = bytearray(blob)
+        damaged[len(blob) // 2] ^= 0x01
+        return bytes(damaged)
+    elif key == "time":
+        doc.time = float(edit[2])
+    elif key in doc.values:
+        doc.values[key] = float(edit[2])
+    elif key in ("ys", "y", "yp", "out", "acc") and doc.x:
+        doc.x[len(key) % len(doc.x)] = float(edit[2])
+    else:
+        return doc.encode() + struct.pack("<d", float(edit[2]))  # an unknown extra value
+    return doc.encode()
 
 
 def run_program(md, unzip, cb, ops):
@@ -101,16 +146,7 @@ def run_program(md, unzip, cb, ops):
             elif kind == "restore":
                 res["status"], _ = call(fmu.setFMUstate, states[op[1] % len(states)])
             else:
-                doc = json.loads(bytes(blobs[op[1] % len(blobs)]).decode())
-                edit = op[2]
-                values = doc["values"]
-                if edit[0] == "drop":
-                    values.pop(edit[1], None)
-                elif edit[0] == "put":
-                    values[edit[1]] = edit[2]
-                else:
-                    values[edit[1]] = {"__ndarray__": edit[2], "dtype": "float64", "shape": [len(edit[2])]}
-                status, state = call(fmu.deSerializeFMUstate, json.dumps(doc).encode())
+                status, state = call(fmu.deSerializeFMUstate, edited(md, blobs[op[1] % len(blobs)], op[2]))
                 res["status"] = status
                 if status == 0:
                     res["status"], _ = call(fmu.setFMUstate, state)

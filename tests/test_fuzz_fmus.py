@@ -6,7 +6,8 @@ such. What must hold for every program (the README's guarantees for FMUs):
 - a getReal that returns fmi2OK returns finite numbers only;
 - a set or a state restore that is refused changes no output.
 AMBEX_FUZZ_EXAMPLES sets the number of programs per FMU (default 40; benchmarks/fuzz_campaign.py runs
-a longer campaign).
+a longer campaign). Both builds are fuzzed (FMU_BUILDS, see conftest.py); edited states are edited in
+each build's own format (fuzz_worker.edited).
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 EXAMPLES = int(os.environ.get("AMBEX_FUZZ_EXAMPLES", "40"))
 WORKER = Path(__file__).with_name("fuzz_worker.py")
 FMUS = ("BearingPedestal", "AmbActuator", "BiasCurrent", "Bearing", "Pedestal")
+FMU_BUILDS = ("python", "native")
 
 EXTREME_REALS = [0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300, 5e-324, 1e300, -1e300, 1e160, 1e-9, math.nan, math.inf,
                  -math.inf, 2.0**53, 1e-6]

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 
 import pytest
 
 from conftest import all_finite
+from native_state import NativeState
 from test_fmus import expect_error
 
 PLANT, AMB, BIAS, BEARING, PEDESTAL = "BearingPedestal", "AmbActuator", "BiasCurrent", "Bearing", "Pedestal"
@@ -51,44 +51,8 @@ def edited_state(inst, edit):
     return json.dumps(doc).encode()
 
 
-def fnv1a(data: bytes) -> int:
-    h = 0xcbf29ce484222325
-    for b in data:
-        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
-    return h
-
-
-class NativeState:
-    """The native build's state bytes: magic "AMBEXST\\0", u32 version, u32 length, char[32] model name,
-    u32 n_variables, u32 n_state, f64 time, f64 values by value reference, f64 internal state, u64 FNV-1a
-    of everything before (little-endian)."""
-
-    HEADER = struct.Struct("<8sII32sII")
-
-    def __init__(self, blob: bytes, names: list[str]):
-        magic, self.version, length, model, n_values, n_state = self.HEADER.unpack_from(blob)
-        assert magic == b"AMBEXST\0" and length == len(blob) and n_values == len(names)
-        assert struct.unpack_from("<Q", blob, len(blob) - 8)[0] == fnv1a(blob[:-8])
-        self.model = model.rstrip(b"\0").decode()
-        numbers = struct.unpack_from(f"<{1 + n_values + n_state}d", blob, self.HEADER.size)
-        self.time, self.values = numbers[0], dict(zip(names, numbers[1:1 + n_values]))
-        self.x = list(numbers[1 + n_values:])
-        self.names = names
-
-    def encode(self) -> bytes:
-        numbers = [self.time, *(self.values[n] for n in self.names), *self.x]
-        body = self.HEADER.pack(b"AMBEXST\0", self.version, 0, self.model.encode(), len(self.names), len(self.x))
-        body += struct.pack(f"<{len(numbers)}d", *numbers)
-        length = len(body) + 8
-        body = body[:12] + struct.pack("<I", length) + body[16:]
-        return body + struct.pack("<Q", fnv1a(body))
-
-
 def native_state(inst) -> NativeState:
-    names = [v.name for v in sorted(inst.md.modelVariables, key=lambda v: v.valueReference)]
-    assert [v.valueReference for v in sorted(inst.md.modelVariables, key=lambda v: v.valueReference)] \
-        == list(range(len(names)))  # the native value references are the table's indices
-    return NativeState(serialized(inst), names)
+    return NativeState.of(serialized(inst), inst.md)
 
 
 def edited_native_state(inst, edit):

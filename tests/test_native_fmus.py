@@ -156,7 +156,7 @@ C_VARIABILITIES = ("fixed", "tunable", "discrete", "continuous")
 class CVariable(ctypes.Structure):
     _fields_ = [("name", ctypes.c_char_p), ("type", ctypes.c_int), ("causality", ctypes.c_int),
                 ("variability", ctypes.c_int), ("unit", ctypes.c_char_p), ("start", ctypes.c_double),
-                ("bound", ctypes.c_int), ("min", ctypes.c_double)]
+                ("bound", ctypes.c_int), ("min", ctypes.c_double), ("has_max", ctypes.c_int), ("max", ctypes.c_double)]
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -178,6 +178,7 @@ def test_c_variable_table_matches_the_python_model_description(python_fmu_dir, n
             assert c.start == float(start), v.name
         if v.min is not None:  # an inclusive minimum in the XML is the table's "at least"
             assert c.bound == 1 and c.min == float(v.min), v.name
+        assert (c.max if c.has_max else None) == (float(v.max) if v.max is not None else None), v.name
 
 
 def test_each_fmu_carries_its_sources_and_they_compile(native_fmu_dir, tmp_path):
@@ -319,8 +320,8 @@ def test_nan_parameter_and_refusal_in_every_model_name_the_variable(native_fmu_d
 
 
 def test_state_machine_is_enforced(native_fmu_dir, open_fmu):
-    """FMI 2.0's co-simulation state machine: a call in the wrong state is fmi2Error naming the state, and
-    leaves the instance able to go on."""
+    """FMI 2.0's co-simulation state machine: a call in the wrong state is fmi2Error naming the state (in the
+    Python build's words), and leaves the instance able to go on."""
     p = open_fmu(native_fmu_dir / "BearingPedestal.fmu", initialize=False, instance_name="plant")
 
     def refused(call, pattern):
@@ -329,18 +330,18 @@ def test_state_machine_is_enforced(native_fmu_dir, open_fmu):
             call()
         assert exc.value.status == FMI2_ERROR and any(pattern in m for m in p.log.errors()), p.log.messages
 
-    refused(p.exit_init, "fmi2ExitInitializationMode may not be called in instantiated")
-    refused(lambda: p.fmu.doStep(0.0, 1e-4), "doStep before initialization ended")
+    refused(p.exit_init, "fmi2ExitInitializationMode is not allowed in instantiated")
+    refused(lambda: p.fmu.doStep(0.0, 1e-4), "fmi2DoStep is not allowed in instantiated")
     p.setup()
     p.enter_init()
-    refused(p.enter_init, "fmi2EnterInitializationMode may not be called in initialization mode")
-    refused(lambda: p.fmu.setupExperiment(startTime=0.0), "fmi2SetupExperiment may not be called in initialization")
+    refused(p.enter_init, "fmi2EnterInitializationMode is not allowed in initialization mode")
+    refused(lambda: p.fmu.setupExperiment(startTime=0.0), "fmi2SetupExperiment is not allowed in initialization")
     p.exit_init()
-    refused(p.exit_init, "fmi2ExitInitializationMode may not be called in step mode")
+    refused(p.exit_init, "fmi2ExitInitializationMode is not allowed in stepping")
     p.step(1e-4)
     p.fmu.terminate()
-    refused(lambda: p.fmu.doStep(1e-4, 1e-4), "fmi2DoStep may not be called in terminated")
-    refused(lambda: p.set(F_MY=1.0), "F_MY cannot be set after fmi2Terminate")
+    refused(lambda: p.fmu.doStep(1e-4, 1e-4), "fmi2DoStep is not allowed in terminated")
+    refused(lambda: p.set(F_MY=1.0), "fmi2SetReal is not allowed after fmi2Terminate (F_MY cannot be set")
     assert math.isfinite(p.get("a_y_p"))  # values can still be read
     p.fmu.reset()
     p.initialize()
