@@ -252,6 +252,8 @@ def test_ball_count_is_bounded(fmu_paths, open_fmu):
     p = open_fmu(fmu_paths[PLANT], initialize=False, instance_name="plant")
     for n in (201, 10_000_000, 2**31 - 1):
         expect_error(lambda: p.set(n_balls=n), p, rf"n_balls = {n} is outside its allowed range: <= 200")
+    # the other bounded Integers are refused when set too, as the modelDescription's max says
+    expect_error(lambda: p.set(defect1_kind=3), p, r"defect1_kind = 3 is outside its allowed range: <= 2")
     big = open_fmu(fmu_paths[PLANT], {"n_balls": 200, "d_b": 0.25e-3}, instance_name="big")
     big.step(H)
     assert all_finite(outputs(big))
