@@ -10,7 +10,8 @@ program gets a fresh instance. Operations:
     ["set", name, value]  ["get"]  ["save"]  ["restore", k]  ["restore_edited", k, edit]
 
 `edit` changes the k-th saved state's serialized JSON: ["drop", key], ["put", key, value] or
-["array", key, list]; for the native build the same edits in its byte format (see `edited_native`). A result is {"status": s} (0 OK ... 4 Fatal), with "values" for get and, for a set
+["array", key, list]; for the native build the same edits in its byte format
+(see `edited_native`). A result is {"status": s} (0 OK ... 4 Fatal), with "values" for get and, for a set
 or restore that was refused, "changed": whether the outputs differ from before the call.
 """
 import json

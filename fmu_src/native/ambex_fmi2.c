@@ -588,6 +588,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  * The mode is not part of it: restoring a state does not undo exitInitializationMode.
  */
 #define STATE_MAGIC "AMBEXST"
+/* every refusal of a state says that nothing of it was applied, as the Python build does */
+#define REFUSED "refused, nothing restored: "
 #define STATE_VERSION 1u
 #define STATE_NAME 32
 #define STATE_HEADER (8 + 4 + 4 + STATE_NAME + 4 + 4)
@@ -642,25 +644,27 @@ static fmi2Status check_state(AmbexInstance *inst, const char *function, const u
     char name[STATE_NAME + 1];
     uint64_t sum;
     if (!p || size < STATE_HEADER + 16 || memcmp(p, STATE_MAGIC, 8) != 0)
-        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state (%s)", function,
+        return ambex_fail(inst, "%s: " REFUSED "not an ambex FMU state (%s)", function,
                           !p ? "NULL" : size < STATE_HEADER + 16 ? "too short" : "no ambex header");
     if (get_u32(p + 8) != STATE_VERSION)
-        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state of format version %u (it has version %u)", function,
-                          STATE_VERSION, get_u32(p + 8));
+        return ambex_fail(inst, "%s: " REFUSED "not an ambex FMU state of format version %u (it has version %u)",
+                          function, STATE_VERSION, get_u32(p + 8));
     if (get_u32(p + 12) != size)
-        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state: %lu bytes where its header says %lu (truncated?)",
-                          function, (unsigned long)size, (unsigned long)get_u32(p + 12));
+        return ambex_fail(inst, "%s: " REFUSED "not an ambex FMU state: %lu bytes where its header says %lu "
+                          "(truncated?)", function, (unsigned long)size, (unsigned long)get_u32(p + 12));
     memcpy(&sum, p + size - 8, 8);
     if (sum != fnv1a(p, size - 8))
-        return ambex_fail(inst, "%s: refused, nothing restored: not an ambex FMU state: checksum mismatch (the bytes were changed)", function);
+        return ambex_fail(inst, "%s: " REFUSED "not an ambex FMU state: checksum mismatch (the bytes were changed)",
+                          function);
     memcpy(name, p + 16, STATE_NAME);
     name[STATE_NAME] = '\0';
     if (strcmp(name, ambex_model.model_name) != 0)
-        return ambex_fail(inst, "%s: refused, nothing restored: the state belongs to '%s', not '%s'", function, name, ambex_model.model_name);
+        return ambex_fail(inst, "%s: " REFUSED "the state belongs to '%s', not '%s'", function, name,
+                          ambex_model.model_name);
     if (get_u32(p + 16 + STATE_NAME) != (uint32_t)ambex_model.n_variables ||
         get_u32(p + 20 + STATE_NAME) != (uint32_t)ambex_model.n_state || size != state_size())
-        return ambex_fail(inst, "%s: refused, nothing restored: the state of '%s' has another layout (%u values, %u state) than this build "
-                          "(%d, %d)", function, name, get_u32(p + 16 + STATE_NAME), get_u32(p + 20 + STATE_NAME),
+        return ambex_fail(inst, "%s: " REFUSED "the state of '%s' has another layout (%u values, %u state) than this "
+                          "build (%d, %d)", function, name, get_u32(p + 16 + STATE_NAME), get_u32(p + 20 + STATE_NAME),
                           ambex_model.n_variables, ambex_model.n_state);
     return fmi2OK;
 }
@@ -669,7 +673,7 @@ static fmi2Status check_state(AmbexInstance *inst, const char *function, const u
  * numbers are finite and each Integer or Boolean is one; else the error naming the first that does not. */
 static fmi2Status check_state_values(AmbexInstance *inst, const unsigned char *p)
 {
-    static const char *const prefix = "fmi2SetFMUstate: refused, nothing restored: ";
+    static const char *const prefix = "fmi2SetFMUstate: " REFUSED;
     const AmbexVariable *vars = ambex_model.variables;
     double time, value;
     int k;
@@ -757,7 +761,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     if (inst->initialized) { /* the model's checks of the values together, on the restored values */
         StateBox *previous = new_box(inst, state_size());
         if (!previous)
-            return ambex_fail(inst, "fmi2SetFMUstate: refused, nothing restored: out of memory");
+            return ambex_fail(inst, "fmi2SetFMUstate: " REFUSED "out of memory");
         write_state(inst, previous->bytes);
         read_state(inst, box->bytes);
         inst->what = "fmi2SetFMUstate: refused, nothing restored";
@@ -769,6 +773,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
             inst->previewing = 0;
         }
         ambex_free(inst, previous);
+        inst->what = "fmi2SetFMUstate";
     } else {
         read_state(inst, box->bytes);
     }

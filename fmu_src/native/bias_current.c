@@ -6,11 +6,11 @@
 enum { V_i_bias, V_t_on, V_enabled, V_i1, V_i2, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
-    {"i_bias", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 1.0, AMBEX_ANY, 0.0},
-    {"t_on", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "s", 0.0, AMBEX_ANY, 0.0},
-    {"enabled", AMBEX_BOOLEAN, AMBEX_PARAMETER, AMBEX_TUNABLE, "", 1.0, AMBEX_ANY, 0.0},
-    {"i1", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0},
-    {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0},
+    {"i_bias", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 1.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"t_on", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"enabled", AMBEX_BOOLEAN, AMBEX_PARAMETER, AMBEX_TUNABLE, "", 1.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"i1", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
 };
 
 static fmi2Status nothing(AmbexInstance *inst)

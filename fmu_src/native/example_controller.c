@@ -6,10 +6,10 @@
 enum { V_i_0, V_i_c, V_i1, V_i2, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
-    {"i_0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 0.5, AMBEX_ANY, 0.0},
-    {"i_c", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 0.0, AMBEX_ANY, 0.0},
-    {"i1", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0},
-    {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0},
+    {"i_0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 0.5, AMBEX_ANY, 0.0, 0, 0.0},
+    {"i_c", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_TUNABLE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"i1", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
 };
 
 static fmi2Status nothing(AmbexInstance *inst)

@@ -11,22 +11,22 @@ enum { V_m_p, V_K_p, V_c_p, V_g, V_h_max, V_x_p0, V_y_p0, V_f_n, V_F_bx, V_F_by,
     V_a_x_p, V_a_y_p, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
-    {"m_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 2.0, AMBEX_POSITIVE, 0.0},
-    {"K_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m", 15000000.0, AMBEX_POSITIVE, 0.0},
-    {"c_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 3000.0, AMBEX_AT_LEAST, 0.0},
-    {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0},
-    {"h_max", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "s", 5e-06, AMBEX_POSITIVE, 0.0},
-    {"x_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"y_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"f_n", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"F_bx", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0},
-    {"F_by", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0},
-    {"x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"v_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"v_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"a_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0},
-    {"a_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0},
+    {"m_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 2.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"K_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m", 15000000.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"c_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 3000.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0, 0, 0.0},
+    {"h_max", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "s", 5e-06, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"x_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"y_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_n", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"F_bx", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"F_by", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"a_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"a_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
 };
 
 /* internal state: yp = [x_p, y_p, vx_p, vy_p], then a_x_p, a_y_p */
@@ -108,8 +108,8 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
     if (h > d->h_stable) /* RK4 would amplify the pedestal's motion: numbers, not physics */
-        return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is stable "
-                             "for m_p = %s kg, K_p = %s N/m, c_p = %s N.s/m; reduce h_max (now %s s)",
+        return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is "
+                             "stable for m_p = %s kg, K_p = %s N/m, c_p = %s N.s/m; reduce h_max (now %s s)",
                              ambex_repr(inst, h), d->h_stable, ambex_repr(inst, v[V_m_p]), ambex_repr(inst, v[V_K_p]),
                              ambex_repr(inst, v[V_c_p]), ambex_repr(inst, h_max));
     if (ambex_advance_pedestal(inst->x, n, h, &d->masses, v[V_F_bx], v[V_F_by]) != 0)
