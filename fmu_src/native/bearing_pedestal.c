@@ -16,65 +16,65 @@ enum { V_bearing, V_n_balls, V_R, V_r, V_d_b, V_D, V_alpha, V_K_b, V_r_0, V_m_s,
     V_v_dy_sp, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
-    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0},
-    {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0},
-    {"R", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.01059, AMBEX_POSITIVE, 0.0},
-    {"r", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00741, AMBEX_POSITIVE, 0.0},
-    {"d_b", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00318, AMBEX_POSITIVE, 0.0},
-    {"D", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.018, AMBEX_POSITIVE, 0.0},
-    {"alpha", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
-    {"K_b", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m1.5", 2140000000.0, AMBEX_POSITIVE, 0.0},
-    {"r_0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 3e-06, AMBEX_AT_LEAST, 0.0},
-    {"m_s", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 1.2, AMBEX_POSITIVE, 0.0},
-    {"c_s", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 200.0, AMBEX_AT_LEAST, 0.0},
-    {"m_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 2.0, AMBEX_POSITIVE, 0.0},
-    {"K_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m", 15000000.0, AMBEX_POSITIVE, 0.0},
-    {"c_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 3000.0, AMBEX_AT_LEAST, 0.0},
-    {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0},
-    {"dent_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0002, AMBEX_AT_LEAST, 0.0},
-    {"dent_phase", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
-    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
-    {"defect1_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
-    {"defect1_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
-    {"defect2_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
-    {"defect2_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0},
-    {"defect3_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0},
-    {"defect3_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0},
-    {"shaft_speed", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rpm", 1800.0, AMBEX_AT_LEAST, 0.0},
-    {"F_u", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N", 0.0, AMBEX_ANY, 0.0},
-    {"h_max", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "s", 5e-06, AMBEX_POSITIVE, 0.0},
-    {"x_s0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"y_s0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"x_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"y_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"f_r", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"f_BPFI", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"f_BPFO", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"f_BSF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"f_FTF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"f_2BSF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0},
-    {"dent_depth", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0},
-    {"dent_arc", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0},
-    {"F_MX", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0},
-    {"F_MY", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0},
-    {"x_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"y_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"v_x_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"v_y_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"v_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"v_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"a_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0},
-    {"a_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0},
-    {"F_bx", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0},
-    {"F_by", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0},
-    {"dx_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"dy_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0},
-    {"v_dx_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
-    {"v_dy_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0},
+    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0, 1, 61901.0},
+    {"n_balls", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 10.0, AMBEX_AT_LEAST, 3.0, 1, AMBEX_MAX_BALLS},
+    {"R", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.01059, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"r", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00741, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"d_b", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.00318, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"D", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.018, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"alpha", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"K_b", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m1.5", 2140000000.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"r_0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 3e-06, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"m_s", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 1.2, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"c_s", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 200.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"m_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 2.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"K_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m", 15000000.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"c_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 3000.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"g", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m/s2", 9.81, AMBEX_ANY, 0.0, 0, 0.0},
+    {"dent_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0002, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"dent_phase", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"defect1_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
+    {"defect1_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"defect1_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0, 0, 0.0},
+    {"defect2_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
+    {"defect2_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"defect2_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0, 0, 0.0},
+    {"defect3_kind", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 1.0, AMBEX_AT_LEAST, 0.0, 1, 2.0},
+    {"defect3_length", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"defect3_angle", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rad", -1.5707963267948966, AMBEX_ANY, 0.0, 0, 0.0},
+    {"shaft_speed", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "rpm", 1800.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
+    {"F_u", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"h_max", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "s", 5e-06, AMBEX_POSITIVE, 0.0, 0, 0.0},
+    {"x_s0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"y_s0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"x_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"y_p0", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_r", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_BPFI", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_BPFO", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_BSF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_FTF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"f_2BSF", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "Hz", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"dent_depth", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"dent_arc", AMBEX_REAL, AMBEX_CALCULATED_PARAMETER, AMBEX_FIXED, "rad", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"F_MX", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"F_MY", AMBEX_REAL, AMBEX_INPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"x_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"y_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_x_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_y_s", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"a_x_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"a_y_p", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s2", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"F_bx", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"F_by", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "N", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"dx_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"dy_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_dx_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
+    {"v_dy_sp", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_CONTINUOUS, "m/s", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
 };
 
 /* internal state: y = [x_s, y_s, x_p, y_p, vx_s, vy_s, vx_p, vy_p] */
@@ -101,7 +101,13 @@ static AmbexPlantValues plant_values(const double *v)
 static fmi2Status pack(AmbexInstance *inst)
 {
     const AmbexPlantValues p = plant_values(inst->v);
-    return ambex_plant_pack(inst, &p);
+    const fmi2Status status = ambex_plant_pack(inst, &p);
+    if (status == fmi2OK) { /* the pedestal's modes and the shaft's damping */
+        const double pedestal = ambex_rk4_stable_step(p.m_p, p.K_p, p.c_p);
+        const double shaft = ambex_rk4_stable_step(p.m_s, 0.0, p.c_s);
+        ((AmbexPlantData *)inst->data)->h_stable = pedestal < shaft ? pedestal : shaft;
+    }
+    return status;
 }
 
 /* outputs from the state and the end-of-step accelerations and forces */
@@ -152,6 +158,11 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
         return ambex_fail_in(inst, "communication step size = %s is outside its allowed range: <= 1e+06 internal steps "
                              "of h_max = %s s, i.e. <= %.6g s", ambex_repr(inst, step_size), ambex_repr(inst, h_max),
                              AMBEX_MAX_SUBSTEPS * h_max);
+    if (h > ((AmbexPlantData *)inst->data)->h_stable) /* RK4 would amplify a mode: numbers, not physics */
+        return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is "
+                             "stable for the pedestal (m_p, K_p, c_p) and the shaft's damping (m_s, c_s); reduce h_max "
+                             "(now %s s)", ambex_repr(inst, h), ((AmbexPlantData *)inst->data)->h_stable,
+                             ambex_repr(inst, h_max));
     if (advance(inst, t, n, h) != fmi2OK) /* the state is left as it was */
         return ambex_fail(inst, "the state stopped being finite between t = %s s and %s s; reduce h_max (now %s s) or "
                           "check the parameters", ambex_repr(inst, t), ambex_repr(inst, t + step_size),
