@@ -24,7 +24,9 @@ import ambex
 CHECKOUT = Path(ambex.__file__).resolve().parents[2]
 README = CHECKOUT / "README.md"
 BASH = ["bash", "-e", "-o", "pipefail", "-s"]
-RUNNERS = {"python": [sys.executable, "-"], "py": [sys.executable, "-"], "sh": BASH, "bash": BASH, "shell": BASH}
+# Python blocks run as a script file, the way a user saves an example (and so that multiprocessing's spawn,
+# which re-imports the main module, finds it); shell blocks from standard input.
+RUNNERS = {"python": [sys.executable], "py": [sys.executable], "sh": BASH, "bash": BASH, "shell": BASH}
 NOT_RUN = re.compile(r"<!--\s*not-run:\s*(?P<why>.*?)\s*-->")
 FENCE = re.compile(r"^```(?P<lang>[\w-]*)\s*$")
 SKIP = shutil.ignore_patterns(".git", ".venv", "venv", "build", "out", "ambex-run", "__pycache__", "*.egg-info",
@@ -143,8 +145,12 @@ def test_readme_block_runs(block, clone):
         pytest.skip(f"README.md line {block.line}, marked not run: {block.not_run}")
     if "shared/data/cwru" in block.code and not have_cwru:
         pytest.skip("the CWRU records are not on this machine (set AMBEX_CWRU_DIR, see the README)")
-    proc = subprocess.run(RUNNERS[block.lang], input=block.code, cwd=work, env=env, capture_output=True,
-                          text=True, timeout=300)
+    command, stdin = list(RUNNERS[block.lang]), block.code
+    if block.lang in ("python", "py"):
+        script = work / f"readme_{block.id}.py"
+        script.write_text(block.code)
+        command, stdin = command + [str(script)], None
+    proc = subprocess.run(command, input=stdin, cwd=work, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, (f"README.md line {block.line} ({block.lang}) failed with exit status "
                                   f"{proc.returncode}:\n{block.code}\n--- stdout\n{proc.stdout[-3000:]}\n"
                                   f"--- stderr\n{proc.stderr[-3000:]}")
