@@ -66,7 +66,8 @@ def _main(argv: list[str] | None) -> int:
                 mod = importlib.import_module(f".bearing.{module}", __package__)
                 add, handler = mod.add_arguments, mod.run
             add(p)
-            p.set_defaults(handler=handler)
+            if handler is not None:
+                p.set_defaults(handler=handler)
 
     command("build", "build", help="build the FMUs and the SSP systems (same as python build_fmu.py)",
             description="Build BearingPedestal.fmu, AmbActuator.fmu, BiasCurrent.fmu (and the other FMUs) "
@@ -92,27 +93,35 @@ def _main(argv: list[str] | None) -> int:
                         "(inner race, outer race, ball, none) of each record; for several records, a confusion "
                         "table against their labels.")
 
-    p = sub.add_parser("sweep", help="a parameter study on Dask: cases of a design, bearing features per case",
-                       description="Run a system for every case of a design (grid, Latin hypercube, random, or a "
-                                   "CSV of cases) on a Dask cluster, with the features of ambex.diagnosis per case, "
-                                   "into a Parquet dataset. Rerun the same command to continue a killed sweep.")
-    from .sweep import cli as sweep_cli
-    from .bearing import study
-    sweep_cli.add_arguments(p)
-    study.add_feature_arguments(p)
-    p.set_defaults(handler=study.sweep_command)
-
-    p = sub.add_parser("study", help="shipped studies: amb-gain (where the AMB makes a fault visible)",
-                       description="amb-gain: inner-race indicator and BPFI amplitude over bias current x shaft "
-                                   "speed x dent length, with sensor noise; heat maps of the gain against 0 A.")
-    study.add_study_arguments(p)
-    p.set_defaults(handler=study.study_command)
+    command("sweep", None, add=_add_sweep,
+            help="a parameter study on Dask: cases of a design, bearing features per case",
+            description="Run a system for every case of a design (grid, Latin hypercube, random, or a "
+                        "CSV of cases) on a Dask cluster, with the features of ambex.diagnosis per case, "
+                        "into a Parquet dataset. Rerun the same command to continue a killed sweep.")
+    command("study", None, add=_add_study,
+            help="shipped studies: amb-gain (where the AMB makes a fault visible)",
+            description="amb-gain: inner-race indicator and BPFI amplitude over bias current x shaft "
+                        "speed x dent length, with sensor noise; heat maps of the gain against 0 A.")
 
     args = parser.parse_args(argv)
     if not getattr(args, "handler", None):
         parser.print_help()
         return 2
     return int(args.handler(args) or 0)
+
+
+def _add_sweep(p: argparse.ArgumentParser) -> None:
+    from .bearing import study
+    from .sweep import cli as sweep_cli
+    sweep_cli.add_arguments(p)
+    study.add_feature_arguments(p)
+    p.set_defaults(handler=study.sweep_command)
+
+
+def _add_study(p: argparse.ArgumentParser) -> None:
+    from .bearing import study
+    study.add_study_arguments(p)
+    p.set_defaults(handler=study.study_command)
 
 
 def add_edit_arguments(p: argparse.ArgumentParser) -> None:
@@ -199,6 +208,10 @@ def connect_command(args) -> int:
 
 
 def run_command(args) -> int:
+    from .engine.signals import signals_held
+    with signals_held():  # numpy, fmpy, numba: a KeyboardInterrupt inside an extension's start-up is not ours
+        import fmpy  # noqa: F401
+        import numpy  # noqa: F401
     from .engine.fmi import ComponentError
     from .engine.interface import IncompatibleComponent
     from .engine.observers import FolderInUse

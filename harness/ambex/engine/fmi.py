@@ -22,6 +22,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from ..fmubuild.shim import release_pythonfmu_libraries
 from .interface import FmuInterface, Variable, parse_bool, read_interface
+from .signals import signals_held
 
 STATUS = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 
@@ -186,7 +187,8 @@ class FmuComponent:
             inst = FMU2Slave(guid=self.guid, unzipDirectory=str(self.unzip_dir),
                              modelIdentifier=self.interface.model_identifier, instanceName=self.name)
             try:
-                inst.instantiate(callbacks=cb, loggingOn=False)
+                with signals_held():
+                    inst.instantiate(callbacks=cb, loggingOn=False)
             except Exception as exc:
                 raise ComponentError(self.name, "fmi2Instantiate", None, None, [*self.messages, str(exc)]) from None
         _BY_ENVIRONMENT[env] = self
@@ -211,7 +213,8 @@ class FmuComponent:
         """Call an fmpy method, turning its exception into a ComponentError with the FMU's messages."""
         self.messages.clear()
         try:
-            getattr(self._instance, function)(*args)
+            with signals_held():
+                getattr(self._instance, function)(*args)
         except Exception as exc:
             status = getattr(exc, "status", None)
             raise ComponentError(self.name, "fmi2" + function[0].upper() + function[1:], time, status,
@@ -219,6 +222,10 @@ class FmuComponent:
 
     def set_start_values(self, values: dict) -> None:
         """Set parameters/inputs by name, typed by the modelDescription; errors name the variable."""
+        with signals_held():
+            self._set_start_values(values)
+
+    def _set_start_values(self, values: dict) -> None:
         for name, value in values.items():
             var = self.variable(name)
             self.messages.clear()
@@ -248,6 +255,10 @@ class FmuComponent:
         return buf.values()
 
     def terminate_and_free(self) -> None:
+        with signals_held():
+            self._terminate_and_free()
+
+    def _terminate_and_free(self) -> None:
         if self._instance is None:
             return
         try:
