@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import ambex
+from ambex.bearing.build import FMUS, NATIVE_FMUS
 from ambex.bearing.systems import default_system
 from ambex.engine.run import run_system
 
@@ -69,10 +70,12 @@ def test_an_installed_ambex_builds_the_fmus_and_reproduces_the_paper(installed, 
     # (no reference results: each is a run of an FMU, and this test is about the install)
     _run([str(bin_dir / "ambex"), "build", "--quiet", "--no-reference"], work, env)
     built = sorted(p.name for p in (work / "build" / "fmus").iterdir() if not p.name.startswith("."))
-    assert built == ["AmbActuator.fmu", "Bearing.fmu", "BearingPedestal.fmu", "BiasCurrent.fmu",
-                     "ExampleController.fmu", "Pedestal.fmu", "ambex-split.ssp", "ambex.ssp", "native"]
+    # every FMU the build lists, from the wrapper scripts and packages the wheel installed
+    assert built == sorted([f"{s.model_identifier}.fmu" for s in FMUS] + ["ambex-split.ssp", "ambex.ssp", "native"])
+    assert {"BearingPedestal.fmu", "AmbActuator.fmu", "BiasCurrent.fmu", "Bearing.fmu", "Pedestal.fmu"} <= set(built)
     # the native build (issue 8) from the C sources the wheel installed as data files
-    assert sorted(p.name for p in (work / "build" / "fmus" / "native").iterdir()) == built[:-1]
+    native = sorted(p.name for p in (work / "build" / "fmus" / "native").iterdir())
+    assert native == sorted([f"{s.model_identifier}.fmu" for s in NATIVE_FMUS] + ["ambex-split.ssp", "ambex.ssp"])
     _run([str(bin_dir / "ambex"), "paper", "--quiet"], work, env)
     summary = json.loads((work / "out" / "paper" / "summary.json").read_text())
     assert summary["scenario"]["system"] == str(work / "build" / "fmus" / "ambex.ssp")
