@@ -85,12 +85,4 @@ static fmi2Status on_set(AmbexInstance *inst, const fmi2ValueReference vr[], siz
     return evaluate(inst);
 }
 
-static fmi2Status step(AmbexInstance *inst, double t, double h)
-{
-    (void)inst;
-    (void)t;
-    (void)h;
-    return fmi2OK;
-}
-
-const AmbexModel ambex_model = {"AmbActuator", variables, N_VARIABLES, 0, pack, evaluate, on_set, step, NULL};
+const AmbexModel ambex_model = {"AmbActuator", variables, N_VARIABLES, 0, pack, evaluate, on_set, NULL, NULL};

@@ -197,12 +197,23 @@ static void calculate(AmbexInstance *inst)
         ambex_model.calculate(inst);
 }
 
+/* The model's optional hooks: a NULL one has nothing to do. */
+static fmi2Status model_pack(AmbexInstance *inst)
+{
+    return ambex_model.pack ? ambex_model.pack(inst) : fmi2OK;
+}
+
+static fmi2Status model_start(AmbexInstance *inst)
+{
+    return ambex_model.start ? ambex_model.start(inst) : fmi2OK;
+}
+
 /* pack + start with messages suppressed: outputs in line with the values set so far (initialization). */
 static void preview(AmbexInstance *inst)
 {
     inst->previewing = 1;
-    if (ambex_model.pack(inst) == fmi2OK)
-        ambex_model.start(inst);
+    if (model_pack(inst) == fmi2OK)
+        model_start(inst);
     inst->previewing = 0;
     calculate(inst);
 }
@@ -351,9 +362,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (inst->mode != AMBEX_INITIALIZATION_MODE)
         return wrong_mode(inst, "fmi2ExitInitializationMode", "initialization mode");
     inst->what = "exitInitializationMode";
-    status = ambex_model.pack(inst);
+    status = model_pack(inst);
     if (status == fmi2OK)
-        status = ambex_model.start(inst);
+        status = model_start(inst);
     calculate(inst);
     if (status != fmi2OK)
         return status; /* still in initialization mode: better values can be set and exit tried again */
@@ -765,11 +776,11 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
         write_state(inst, previous->bytes);
         read_state(inst, box->bytes);
         inst->what = "fmi2SetFMUstate: refused, nothing restored";
-        status = ambex_model.pack(inst);
+        status = model_pack(inst);
         if (status != fmi2OK) { /* back to the values before the call, and what pack derives from them */
             read_state(inst, previous->bytes);
             inst->previewing = 1;
-            ambex_model.pack(inst);
+            model_pack(inst);
             inst->previewing = 0;
         }
         ambex_free(inst, previous);
@@ -903,7 +914,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     t = inst->time;
     inst->what = "doStep";
     inst->time = currentCommunicationPoint + communicationStepSize;
-    status = ambex_model.step(inst, t, communicationStepSize);
+    status = ambex_model.step ? ambex_model.step(inst, t, communicationStepSize) : fmi2OK;
     if (status != fmi2OK)
         inst->time = t; /* the model left its state as it was */
     calculate(inst);

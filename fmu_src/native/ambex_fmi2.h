@@ -42,15 +42,17 @@ typedef struct {
     int n_state;  /* doubles of internal state (integrator state, held outputs) in AmbexInstance.x */
     /* Check the parameters together and derive what the equations need into inst->data (no change of
      * state). Called at exitInitializationMode and after an FMU state was restored once initialized.
-     * Returns fmi2OK or fmi2Error (after ambex_fail). */
+     * Returns fmi2OK or fmi2Error (after ambex_fail). May be NULL: nothing to check or derive. */
     fmi2Status (*pack)(AmbexInstance *inst);
     /* After pack at exitInitializationMode: the initial state and the outputs. The two are also called,
-     * with messages suppressed, after every set during initialization (importers read outputs there). */
+     * with messages suppressed, after every set during initialization (importers read outputs there).
+     * May be NULL: no state, and the outputs come from `calculate`. */
     fmi2Status (*start)(AmbexInstance *inst);
     /* After the values of `vr` were set once initialized (direct feedthrough); fmi2Error refuses them (the
      * layer then restores the previous values and calls it again). May be NULL. */
     fmi2Status (*on_set)(AmbexInstance *inst, const fmi2ValueReference vr[], size_t n);
-    /* One communication step from t of length h; inst->time is already t + h. */
+    /* One communication step from t of length h; inst->time is already t + h. May be NULL: a model
+     * without state (its outputs follow from the inputs, parameters and time alone). */
     fmi2Status (*step)(AmbexInstance *inst, double t, double h);
     /* Calculated parameters (and outputs that follow from parameters and time alone) from the values.
      * Called after instantiation, every set, every step, reset and state restore. May be NULL. */

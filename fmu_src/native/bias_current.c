@@ -13,20 +13,6 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
 };
 
-static fmi2Status nothing(AmbexInstance *inst)
-{
-    (void)inst;
-    return fmi2OK;
-}
-
-static fmi2Status step(AmbexInstance *inst, double t, double h)
-{
-    (void)inst;
-    (void)t;
-    (void)h;
-    return fmi2OK;
-}
-
 /* Communication points are t0 + k h in floating point: a point meant to be t_on may land an ulp or two below
  * it (ambex_model.amb.SWITCH_ON_TOLERANCE_S). */
 #define SWITCH_ON_TOLERANCE_S 1e-12
@@ -40,4 +26,4 @@ static void calculate(AmbexInstance *inst)
     v[V_i2] = i;
 }
 
-const AmbexModel ambex_model = {"BiasCurrent", variables, N_VARIABLES, 0, nothing, nothing, NULL, step, calculate};
+const AmbexModel ambex_model = {"BiasCurrent", variables, N_VARIABLES, 0, NULL, NULL, NULL, NULL, calculate};

@@ -12,20 +12,6 @@ static const AmbexVariable variables[N_VARIABLES] = {
     {"i2", AMBEX_REAL, AMBEX_OUTPUT, AMBEX_DISCRETE, "A", 0.0, AMBEX_ANY, 0.0, 0, 0.0},
 };
 
-static fmi2Status nothing(AmbexInstance *inst)
-{
-    (void)inst;
-    return fmi2OK;
-}
-
-static fmi2Status step(AmbexInstance *inst, double t, double h)
-{
-    (void)inst;
-    (void)t;
-    (void)h;
-    return fmi2OK;
-}
-
 static void calculate(AmbexInstance *inst)
 {
     double *v = inst->v;
@@ -33,5 +19,5 @@ static void calculate(AmbexInstance *inst)
     v[V_i2] = v[V_i_0] - v[V_i_c];
 }
 
-const AmbexModel ambex_model = {"ExampleController", variables, N_VARIABLES, 0, nothing, nothing, NULL, step,
+const AmbexModel ambex_model = {"ExampleController", variables, N_VARIABLES, 0, NULL, NULL, NULL, NULL,
                                 calculate};
