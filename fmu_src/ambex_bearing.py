@@ -27,8 +27,8 @@ class Bearing(Fmi2Slave):
     model_description = ("Shaft in the ball bearing 61901 (Xu, Zhou, Jin; or the preset chosen by `bearing`) with "
                          "Hertz ball contacts, clearance and localized defects (the inner-race dent and up to three "
                          "more of any kind in the slots defect1..3), against a given pedestal motion; eqs. (1)-(19), "
-                         "RK4. Couple it to Pedestal.fmu or a pedestal model of your own (the preset's m_p, K_p, "
-                         "c_p are the pedestal's: set them there).")
+                         "RK4. Couple it to Pedestal.fmu (give it the same `bearing`) or a pedestal model of your "
+                         "own (the preset's m_p, K_p, c_p are the pedestal's: set them there).")
     internal_state = ("ys", "out")
 
     def __init__(self, **kwargs):
@@ -81,7 +81,8 @@ class Bearing(Fmi2Slave):
         plant = plant_from_named({name: getattr(self, name) for name in OWN})
         self._p, self._defects = dyn.pack_plant(plant)
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
-        self._h_stable = dyn.rk4_stable_step(self.m_s, 0.0, self.c_s)
+        self._shaft = plant.shaft_mass_kg, plant.bearing_damping  # preset applied
+        self._h_stable = dyn.rk4_stable_step(self._shaft[0], 0.0, self._shaft[1])
 
     def initialize(self):
         self._pack()
@@ -107,8 +108,9 @@ class Bearing(Fmi2Slave):
     def step(self, t, step_size):
         n, h = dyn.substeps(step_size, self.h_max)
         if h > self._h_stable:
+            m_s, c_s = self._shaft
             self.fail(f"internal step h = {h!r} s is outside its allowed range: <= {self._h_stable:.6g} s, where RK4 "
-                      f"is stable for the shaft's damping (m_s = {self.m_s!r} kg, c_s = {self.c_s!r} N.s/m); "
+                      f"is stable for the shaft's damping (m_s = {m_s!r} kg, c_s = {c_s!r} N.s/m); "
                       f"reduce h_max (now {self.h_max!r} s)")
         m = self._motion
         m[0], m[1], m[2], m[3] = self.x_p, self.y_p, self.v_x_p, self.v_y_p

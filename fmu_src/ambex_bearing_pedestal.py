@@ -60,8 +60,9 @@ class BearingPedestal(Fmi2Slave):
         plant = self._plant()
         self._p, self._defects = dyn.pack_plant(plant)
         self._balls = dyn.ball_offsets(plant.geometry.n_balls)
-        # The linear parts' stability limits (the Hertz contacts' stiffness changes with the motion).
-        self._h_stable = min(dyn.rk4_stable_step(self.m_p, self.K_p, self.c_p), dyn.rk4_stable_step(self.m_s, 0.0, self.c_s))
+        # The linear parts' stability limits (the Hertz contacts' stiffness changes with the motion), preset applied.
+        pedestal = dyn.rk4_stable_step(plant.pedestal_mass_kg, plant.pedestal_stiffness, plant.pedestal_damping)
+        self._h_stable = min(pedestal, dyn.rk4_stable_step(plant.shaft_mass_kg, 0.0, plant.bearing_damping))
 
     def on_state_restored(self):
         if self.initialized:

@@ -28,8 +28,9 @@ class ParameterInfo:
 
 PLANT_PARAMETERS = (
     ParameterInfo("bearing", "Bearing preset: " + "; ".join(f"{k} = {v}" for k, v in PRESET_NAMES.items())
-                  + ". The preset supplies " + ", ".join(PRESETS[6205]) + " wherever they are left at their "
-                  "start values (the 61901's); one set to another value overrides the preset", type="Integer",
+                  + ". The preset supplies those of " + ", ".join(PRESETS[6205]) + " that this FMU declares, "
+                  "wherever they are left at their start values (the 61901's); one set to another value overrides "
+                  "the preset", type="Integer",
                   min=min(PRESETS), max=max(PRESETS)),
     ParameterInfo("n_balls", "Number of balls N (Table 2); at most MAX_BALLS: catalogue ball bearings have fewer, "
                              "and N sets the memory and time of every internal step", type="Integer", min=3,

@@ -100,8 +100,10 @@ static fmi2Status pack(AmbexInstance *inst)
 {
     const AmbexPlantValues p = plant_values(inst->v);
     const fmi2Status status = ambex_plant_pack(inst, &p);
-    if (status == fmi2OK) /* the shaft's damping alone: the pedestal is another FMU */
-        ((AmbexPlantData *)inst->data)->h_stable = ambex_rk4_stable_step(p.m_s, 0.0, p.c_s);
+    if (status == fmi2OK) { /* the shaft's damping alone (preset applied): the pedestal is another FMU */
+        AmbexPlantData *d = (AmbexPlantData *)inst->data;
+        d->h_stable = ambex_rk4_stable_step(d->masses.shaft_mass_kg, 0.0, d->masses.bearing_damping);
+    }
     return status;
 }
 
@@ -182,8 +184,8 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
     if (h > d->h_stable) /* RK4 would amplify the shaft's motion: numbers, not physics */
         return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is "
                              "stable for the shaft's damping (m_s = %s kg, c_s = %s N.s/m); reduce h_max (now %s s)",
-                             ambex_repr(inst, h), d->h_stable, ambex_repr(inst, v[V_m_s]), ambex_repr(inst, v[V_c_s]),
-                             ambex_repr(inst, h_max));
+                             ambex_repr(inst, h), d->h_stable, ambex_repr(inst, d->masses.shaft_mass_kg),
+                             ambex_repr(inst, d->masses.bearing_damping), ambex_repr(inst, h_max));
     memcpy(before, inst->x, sizeof before);
     status = ambex_advance_shaft(inst->x, t, n, h, &d->bearing, &d->masses, motion,
                                  v[V_pedestal_linear] != 0.0 ? 1.0 : 0.0, v[V_F_MX], v[V_F_MY], inst->x + 4);

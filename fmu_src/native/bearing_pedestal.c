@@ -102,9 +102,11 @@ static fmi2Status pack(AmbexInstance *inst)
 {
     const AmbexPlantValues p = plant_values(inst->v);
     const fmi2Status status = ambex_plant_pack(inst, &p);
-    if (status == fmi2OK) { /* the pedestal's modes and the shaft's damping */
-        const double pedestal = ambex_rk4_stable_step(p.m_p, p.K_p, p.c_p);
-        const double shaft = ambex_rk4_stable_step(p.m_s, 0.0, p.c_s);
+    if (status == fmi2OK) { /* the pedestal's modes and the shaft's damping, with the preset's values */
+        const AmbexPlantMasses *m = &((AmbexPlantData *)inst->data)->masses;
+        const double pedestal = ambex_rk4_stable_step(m->pedestal_mass_kg, m->pedestal_stiffness,
+                                                      m->pedestal_damping);
+        const double shaft = ambex_rk4_stable_step(m->shaft_mass_kg, 0.0, m->bearing_damping);
         ((AmbexPlantData *)inst->data)->h_stable = pedestal < shaft ? pedestal : shaft;
     }
     return status;

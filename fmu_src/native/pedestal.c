@@ -1,16 +1,20 @@
 /* Pedestal: the bearing pedestal of eqs. (20)-(21), a 2-DOF mass on springs and dampers under gravity,
- * driven by the bearing force. The native twin of fmu_src/ambex_pedestal.py. */
+ * driven by the bearing force; m_p, K_p, c_p from the preset `bearing` where left at their start values.
+ * The native twin of fmu_src/ambex_pedestal.py. */
 #include <math.h>
 #include <string.h>
 
 #include "ambex_fmi2.h"
 #include "physics.h"
+#include "plant.h"
+#include "presets.h"
 
 /* value references, in the order of the modelDescription */
-enum { V_m_p, V_K_p, V_c_p, V_g, V_h_max, V_x_p0, V_y_p0, V_f_n, V_F_bx, V_F_by, V_x_p, V_y_p, V_v_x_p, V_v_y_p,
+enum { V_bearing, V_m_p, V_K_p, V_c_p, V_g, V_h_max, V_x_p0, V_y_p0, V_f_n, V_F_bx, V_F_by, V_x_p, V_y_p, V_v_x_p, V_v_y_p,
     V_a_x_p, V_a_y_p, N_VARIABLES };
 
 static const AmbexVariable variables[N_VARIABLES] = {
+    {"bearing", AMBEX_INTEGER, AMBEX_PARAMETER, AMBEX_FIXED, "", 61901.0, AMBEX_AT_LEAST, 6205.0, 1, 61901.0},
     {"m_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "kg", 2.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
     {"K_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N/m", 15000000.0, AMBEX_POSITIVE, 0.0, 0, 0.0},
     {"c_p", AMBEX_REAL, AMBEX_PARAMETER, AMBEX_FIXED, "N.s/m", 3000.0, AMBEX_AT_LEAST, 0.0, 0, 0.0},
@@ -42,10 +46,28 @@ static void free_pedestal(AmbexInstance *inst)
     ambex_free(inst, inst->data);
 }
 
+/* m_p [kg], K_p [N/m], c_p [N s/m] with the preset applied (presets.with_preset); -1 if `bearing` names none */
+static int pedestal_values(const double *v, double *m_p, double *k_p, double *c_p)
+{
+    AmbexPlantValues p;
+    memset(&p, 0, sizeof p); /* the bearing's parameters are Bearing.fmu's: only the pedestal's are read */
+    p.bearing = (int)v[V_bearing];
+    p.m_p = v[V_m_p];
+    p.K_p = v[V_K_p];
+    p.c_p = v[V_c_p];
+    if (ambex_plant_apply_preset(&p) != 0)
+        return -1;
+    *m_p = p.m_p;
+    *k_p = p.K_p;
+    *c_p = p.c_p;
+    return 0;
+}
+
 static fmi2Status pack(AmbexInstance *inst)
 {
     const double *v = inst->v;
     PedestalData *d;
+    double m_p, k_p, c_p;
     if (!isfinite(v[V_g]))
         return ambex_fail(inst, "g = %s m/s2 is outside its allowed range: a finite number", ambex_repr(inst, v[V_g]));
     if (!inst->data) {
@@ -54,13 +76,16 @@ static fmi2Status pack(AmbexInstance *inst)
             return ambex_fail_in(inst, "out of memory");
         inst->free_data = free_pedestal;
     }
+    if (pedestal_values(v, &m_p, &k_p, &c_p) != 0)
+        return ambex_fail_in(inst, "bearing = %d is outside its allowed range: " AMBEX_PRESETS_ALLOWED,
+                             (int)v[V_bearing]);
     d = (PedestalData *)inst->data;
     memset(&d->masses, 0, sizeof d->masses);
-    d->masses.pedestal_mass_kg = v[V_m_p];
-    d->masses.pedestal_stiffness = v[V_K_p];
-    d->masses.pedestal_damping = v[V_c_p];
+    d->masses.pedestal_mass_kg = m_p;
+    d->masses.pedestal_stiffness = k_p;
+    d->masses.pedestal_damping = c_p;
     d->masses.gravity = v[V_g];
-    d->h_stable = ambex_rk4_stable_step(v[V_m_p], v[V_K_p], v[V_c_p]);
+    d->h_stable = ambex_rk4_stable_step(m_p, k_p, c_p);
     return fmi2OK;
 }
 
@@ -110,8 +135,9 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
     if (h > d->h_stable) /* RK4 would amplify the pedestal's motion: numbers, not physics */
         return ambex_fail_in(inst, "internal step h = %s s is outside its allowed range: <= %.6g s, where RK4 is "
                              "stable for m_p = %s kg, K_p = %s N/m, c_p = %s N.s/m; reduce h_max (now %s s)",
-                             ambex_repr(inst, h), d->h_stable, ambex_repr(inst, v[V_m_p]), ambex_repr(inst, v[V_K_p]),
-                             ambex_repr(inst, v[V_c_p]), ambex_repr(inst, h_max));
+                             ambex_repr(inst, h), d->h_stable, ambex_repr(inst, d->masses.pedestal_mass_kg),
+                             ambex_repr(inst, d->masses.pedestal_stiffness),
+                             ambex_repr(inst, d->masses.pedestal_damping), ambex_repr(inst, h_max));
     if (ambex_advance_pedestal(inst->x, n, h, &d->masses, v[V_F_bx], v[V_F_by]) != 0)
         return ambex_fail(inst, "the state stopped being finite between t = %s s and %s s; check the inputs "
                           "(F_bx = %s N, F_by = %s N)", ambex_repr(inst, t), ambex_repr(inst, t + step_size),
@@ -120,10 +146,11 @@ static fmi2Status step(AmbexInstance *inst, double t, double step_size)
     return fmi2OK;
 }
 
-/* f_n = sqrt(K_p / m_p) / (2 pi) */
+/* f_n = sqrt(K_p / m_p) / (2 pi), preset applied; NaN if `bearing` names no preset */
 static void calculate(AmbexInstance *inst)
 {
-    inst->v[V_f_n] = sqrt(inst->v[V_K_p] / inst->v[V_m_p]) / (2.0 * AMBEX_PI);
+    double m_p, k_p, c_p;
+    inst->v[V_f_n] = pedestal_values(inst->v, &m_p, &k_p, &c_p) == 0 ? sqrt(k_p / m_p) / (2.0 * AMBEX_PI) : NAN;
 }
 
 const AmbexModel ambex_model = {"Pedestal", variables, N_VARIABLES, N_STATE, pack, start, on_set, step, calculate};

@@ -123,8 +123,7 @@ fmi2Status ambex_plant_pack(AmbexInstance *inst, const AmbexPlantValues *given)
 
     /* plant_from_named: the preset, the geometry, then the defects that make the defect table */
     if (ambex_plant_apply_preset(&preset) != 0)
-        return ambex_fail_in(inst, "bearing = %d is outside its allowed range: 61901 or 6205 (the presets: 61901 = "
-                             "61901 (the paper, Table 2); 6205 = SKF 6205-2RS JEM (CWRU drive end))", given->bearing);
+        return ambex_fail_in(inst, "bearing = %d is outside its allowed range: " AMBEX_PRESETS_ALLOWED, given->bearing);
     CHECK(check_geometry(inst, v));
     {
         AmbexDefect dent;

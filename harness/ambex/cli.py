@@ -127,7 +127,8 @@ def _add_study(p: argparse.ArgumentParser) -> None:
 def add_edit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("system", help="an .ssp archive, an .ssd file next to its FMUs, or 'default'")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
-                   help="set a parameter, e.g. BiasCurrent.i_bias=0 (repeatable)")
+                   help="set a parameter, e.g. BiasCurrent.i_bias=0 (repeatable); VAR=VALUE without COMP sets it "
+                        "on every component that has a parameter VAR, e.g. bearing=6205")
     p.add_argument("--replace", action="append", default=[], metavar="COMP=PATH.fmu",
                    help="use another FMU for a component, checked against its connections first (repeatable)")
     p.add_argument("--map", action="append", default=[], metavar="NAME=NEW_NAME",

@@ -61,7 +61,7 @@ FMUS = (
     FmuSource("AmbActuator", "ambex_amb_actuator.py", (*NATIVE_COMMON, "amb_actuator.c")),
     FmuSource("BiasCurrent", "ambex_bias_current.py", (*NATIVE_COMMON, "bias_current.c")),
     FmuSource("Bearing", "ambex_bearing.py", (*NATIVE_COMMON, "plant.c", "bearing.c")),
-    FmuSource("Pedestal", "ambex_pedestal.py", (*NATIVE_COMMON, "pedestal.c")),
+    FmuSource("Pedestal", "ambex_pedestal.py", (*NATIVE_COMMON, "plant.c", "pedestal.c")),
     # Python only (no native build): the example controllers of the controller slot.
     FmuSource("PdController", "ambex_pd_controller.py"),
     FmuSource("AmbExciter", "ambex_amb_exciter.py"),

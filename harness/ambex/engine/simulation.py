@@ -3,6 +3,7 @@
     import ambex
     sim = ambex.load_system("build/fmus/ambex.ssp")
     sim.set("BiasCurrent.i_bias", 0.5)
+    sim.set("bearing", 6205)                          # every component with a parameter `bearing`
     sim.replace("BiasCurrent", "my_controller.fmu")   # checked against the connections now
     sim.replace("BiasCurrent", "ctrl.fmu", {"i1": "coil_top", "dx": "x_meas"})   # its own names mapped in
     res = sim.run(stop_time=1.2, step_size=5e-5, algorithm="gauss-seidel")
@@ -40,11 +41,26 @@ class Simulation:
         """The component's FMU as read from its modelDescription (variables, units, ModelStructure)."""
         return _interface(component, self.system.component(component).fmu_path)
 
-    def set(self, name: str, value) -> None:
-        """Set a parameter for the next runs: set("Component.variable", value)."""
-        comp, _, var = name.partition(".")
+    def set(self, name: str, value) -> list[str]:
+        """Set a parameter for the next runs; returns the components it went to.
+
+        set("Component.variable", value) sets it on that component (a parameter or an input). A name without
+        a component, set("variable", value), goes to every component whose FMU declares a parameter of that
+        name: one setting that a system cut into several FMUs shares, such as the bearing preset `bearing`
+        of Bearing.fmu and Pedestal.fmu. KeyError if none declares it.
+        """
+        comp, dot, var = name.partition(".")
+        if not dot and name:
+            targets = [c for c in self.components if getattr(self.describe(c).variables.get(name), "causality",
+                                                              None) == "parameter"]
+            if not targets:
+                raise KeyError(f"no component has a parameter {name!r} (components: {', '.join(self.components)}); "
+                               "give Component.variable")
+            for c in targets:
+                self.set(f"{c}.{name}", value)
+            return targets
         if not var:
-            raise ValueError(f"{name!r}: expected Component.variable")
+            raise ValueError(f"{name!r}: expected Component.variable or a parameter's name")
         desc = self.describe(comp)
         v = desc.variables.get(var)
         if v is None:
@@ -52,6 +68,7 @@ class Simulation:
         if v.causality not in ("parameter", "input"):
             raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
         self.system.component(comp).parameters[var] = _typed(v.type, value, name)
+        return [comp]
 
     def replace(self, component: str, fmu_path: Path | str, mapping: dict[str, str] | None = None) -> list[str]:
         """Use another FMU for `component`, keeping its connections; refused (IncompatibleComponent) if the
