@@ -18,7 +18,7 @@ from scipy.special import ellipe, ellipk
 from ambex import diagnosis as dg
 from ambex.bearing import cwru, diagnose_cmd
 from ambex.bearing.reference import simulate_reference
-from ambex_model.presets import PRESETS
+from ambex_model.presets import PRESETS, require_preset
 from test_diagnosis import cwru_file
 
 FS = 20_000.0  # Hz, output rate of the short plant runs
@@ -249,7 +249,8 @@ def test_keyless_records_use_the_estimated_speed(name):
 
 
 def test_native_preset_table_is_the_python_one():
-    """fmu_src/native/presets.h is written from ambex_model.presets.PRESETS: the same doubles, in order."""
+    """fmu_src/native/presets.h is written from ambex_model.presets.PRESETS: the same doubles, in order, and
+    the allowed values its C error messages name are those of presets.require_preset."""
     import re
     from pathlib import Path
 
@@ -261,6 +262,10 @@ def test_native_preset_table_is_the_python_one():
         p = PRESETS[int(number)]
         assert int(n_balls) == p["n_balls"]
         assert [float(x) for x in values.split(",")] == [float(p[k]) for k in names]
+    with pytest.raises(ValueError) as exc:
+        require_preset(1234)
+    allowed = re.search(r'#define AMBEX_PRESETS_ALLOWED \\\n\s*"([^"]*)"', text).group(1)
+    assert str(exc.value) == f"bearing = 1234 is outside its allowed range: {allowed}"
 
 
 @pytest.mark.parametrize("path, label", [

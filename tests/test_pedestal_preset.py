@@ -98,19 +98,24 @@ def test_stability_check_uses_the_preset_values(fmu_paths, open_fmu):
     assert defaults.log.errors() == []
 
 
-@pytest.mark.parametrize("value", [1234, 10000])
-def test_unknown_preset_is_an_error_naming_the_presets(fmu_paths, open_fmu, value):
-    """Below the smallest preset number (refused when set) and between the two (refused when set too)."""
-    ped = open_fmu(fmu_paths["Pedestal"], initialize=False, instance_name="ped")
-    ped.setup()
-    ped.enter_init()
+@pytest.mark.parametrize("model, value", [("Pedestal", 1234), ("Pedestal", 10000), ("Bearing", 1234),
+                                          ("BearingPedestal", 10000)])
+def test_unknown_preset_is_an_error_naming_the_presets(fmu_paths, open_fmu, model, value):
+    """Below the smallest preset number or between the two: refused when set, with fmi2Error and a message
+    naming `bearing` and the presets; the value is not taken and the instance goes on with the 61901."""
+    inst = open_fmu(fmu_paths[model], initialize=False, instance_name="inst")
+    inst.setup()
+    inst.enter_init()
     with pytest.raises(FMICallException) as exc:
-        ped.set(bearing=value)
+        inst.set(bearing=value)
     assert exc.value.status == FMI2_ERROR
-    assert any(f"bearing = {value} is outside its allowed range: {PRESETS_TEXT}" in m for m in ped.log.errors())
-    ped.exit_init()  # the refused value was not taken: the instance goes on with the 61901
-    ped.step(H)
-    assert ped.get("f_n") == pytest.approx(natural_frequency(M_61901, K_61901), rel=1e-12)
+    assert any(f"inst: bearing = {value} is outside its allowed range: {PRESETS_TEXT}" in m
+               for m in inst.log.errors())
+    inst.exit_init()
+    inst.step(H)
+    assert inst.get("bearing") == 61901
+    if model == "Pedestal":
+        assert inst.get("f_n") == pytest.approx(natural_frequency(M_61901, K_61901), rel=1e-12)
 
 
 def test_split_system_with_the_6205_agrees_with_the_monolithic_plant(fmu_dir):

@@ -113,7 +113,8 @@ class AmbexSlave(_PythonFmuSlave):
         return spec
 
     def parameter(self, name, start, description, unit=None, *, type="Real", tunable=False, positive=False, **kw):
-        """A parameter; `positive` refuses values <= 0 (a bound FMI's inclusive min cannot say)."""
+        """A parameter; `positive` refuses values <= 0 (a bound FMI's inclusive min cannot say); `check`, a
+        function raising ValueError with the message, refuses others (before min and max are checked)."""
         if positive:
             kw["check"] = greater_than(name, 0.0, unit or "")
         return self.declare(name, type, "parameter", description, unit=unit, start=start,
@@ -126,7 +127,7 @@ class AmbexSlave(_PythonFmuSlave):
             if names is None or info.name in names:
                 self.parameter(info.name, defaults[info.name], info.description, info.unit, type=info.type,
                                display_unit=info.display_unit, positive=info.positive, min=info.min,
-                               max=getattr(info, "max", None))
+                               max=getattr(info, "max", None), check=getattr(info, "check", None))
 
     def calculated(self, name, description, unit, getter, **kw):
         return self.declare(name, "Real", "calculatedParameter", description, unit=unit, getter=getter,
@@ -589,15 +590,15 @@ def value_problem(spec: VarSpec, value) -> str | None:
         return f"{spec.name} = {value!r}{unit} is outside its allowed range: a finite number"
     if spec.type == "Integer" and not INT32[0] <= value <= INT32[1]:
         return f"{spec.name} = {value!r} is outside its allowed range: a 32-bit integer"
-    if spec.min is not None and value < spec.min:
-        return f"{spec.name} = {value!r}{unit} is outside its allowed range: >= {spec.min!r}{unit}"
-    if spec.max is not None and value > spec.max:
-        return f"{spec.name} = {value!r}{unit} is outside its allowed range: <= {spec.max!r}{unit}"
-    if spec.check is not None:
+    if spec.check is not None:  # first: it names the allowed values better than a range can
         try:
             spec.check(value)
         except ValueError as exc:
             return str(exc)
+    if spec.min is not None and value < spec.min:
+        return f"{spec.name} = {value!r}{unit} is outside its allowed range: >= {spec.min!r}{unit}"
+    if spec.max is not None and value > spec.max:
+        return f"{spec.name} = {value!r}{unit} is outside its allowed range: <= {spec.max!r}{unit}"
     return None
 
 

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 from .kinematics import fault_frequencies
 from .parameters import MAX_BALLS, N_DEFECT_SLOTS, BearingGeometry, DefectKind, ParameterError, \
     defects_from_named, named_with_preset
-from .presets import PRESET_NAMES, PRESETS
+from .presets import PRESET_NAMES, PRESETS, require_preset
 
 
 @dataclass(frozen=True)
@@ -24,6 +25,8 @@ class ParameterInfo:
     positive: bool = False  # > 0, a bound an inclusive minimum cannot say
     min: float | None = None
     max: float | None = None
+    # Refuses a value a range cannot describe (raises ParameterError), checked before min and max.
+    check: Callable[[object], None] | None = None
 
 
 PLANT_PARAMETERS = (
@@ -31,7 +34,7 @@ PLANT_PARAMETERS = (
                   + ". The preset supplies those of " + ", ".join(PRESETS[6205]) + " that this FMU declares, "
                   "wherever they are left at their start values (the 61901's); one set to another value overrides "
                   "the preset", type="Integer",
-                  min=min(PRESETS), max=max(PRESETS)),
+                  min=min(PRESETS), max=max(PRESETS), check=require_preset),
     ParameterInfo("n_balls", "Number of balls N (Table 2); at most MAX_BALLS: catalogue ball bearings have fewer, "
                              "and N sets the memory and time of every internal step", type="Integer", min=3,
                   max=MAX_BALLS),

@@ -40,6 +40,13 @@ PRESETS: dict[int, dict[str, float | int]] = {
 PRESET_NAMES = {61901: "61901 (the paper, Table 2)", 6205: "SKF 6205-2RS JEM (CWRU drive end)"}
 
 
+def require_preset(number) -> None:
+    """ParameterError (naming `bearing` and the presets) unless `number` is a preset's."""
+    if number not in PRESETS:
+        raise ParameterError("bearing", number, " or ".join(str(k) for k in PRESETS),
+                             "the presets: " + "; ".join(f"{k} = {v}" for k, v in PRESET_NAMES.items()))
+
+
 def with_preset(values: dict) -> dict:
     """`values` (every plant parameter by its FMU name) with the preset `values["bearing"]` applied.
 
@@ -49,9 +56,7 @@ def with_preset(values: dict) -> dict:
     take effect: choose a value that differs in the last digit.)
     """
     number = values.get("bearing", 61901)
-    if number not in PRESETS:
-        raise ParameterError("bearing", number, " or ".join(str(k) for k in PRESETS),
-                             "the presets: " + "; ".join(f"{k} = {v}" for k, v in PRESET_NAMES.items()))
+    require_preset(number)
     out = dict(values)
     for name, value in PRESETS[number].items():
         if out.get(name, PLANT_DEFAULTS[name]) == PLANT_DEFAULTS[name]:

@@ -85,4 +85,4 @@ static fmi2Status on_set(AmbexInstance *inst, const fmi2ValueReference vr[], siz
     return evaluate(inst);
 }
 
-const AmbexModel ambex_model = {"AmbActuator", variables, N_VARIABLES, 0, pack, evaluate, on_set, NULL, NULL};
+const AmbexModel ambex_model = {"AmbActuator", variables, N_VARIABLES, 0, pack, evaluate, on_set, NULL, NULL, NULL};

@@ -481,6 +481,8 @@ static fmi2Status check_value(AmbexInstance *inst, const char *prefix, const Amb
     if (!isfinite(value))
         return ambex_fail(inst, "%s%s = %s%s%s is outside its allowed range: a finite number", prefix, var->name,
                           value_text(inst, var, value), space, unit);
+    if (inst->model->check && inst->model->check(inst, prefix, (int)(var - inst->model->variables), value) != fmi2OK)
+        return fmi2Error;
     if (var->bound == AMBEX_AT_LEAST && value < var->min)
         return ambex_fail(inst, "%s%s = %s%s%s is outside its allowed range: >= %s%s%s", prefix, var->name,
                           value_text(inst, var, value), space, unit, value_text(inst, var, var->min), space, unit);

@@ -57,6 +57,10 @@ typedef struct {
     /* Calculated parameters (and outputs that follow from parameters and time alone) from the values.
      * Called after instantiation, every set, every step, reset and state restore. May be NULL. */
     void (*calculate)(AmbexInstance *inst);
+    /* The model's own check of a value for its variable `vr` (set, or in a restored FMU state), run before
+     * the table's range: for values a range cannot say, such as the bearing presets. fmi2OK, or fmi2Error
+     * after ambex_fail with `prefix` first in the message. May be NULL. */
+    fmi2Status (*check)(AmbexInstance *inst, const char *prefix, int vr, double value);
 } AmbexModel;
 
 /* The model this library implements (defined in the model's C file). */

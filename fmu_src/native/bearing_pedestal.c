@@ -178,5 +178,11 @@ static void calculate(AmbexInstance *inst)
     ambex_plant_characteristics(&p, inst->v + V_f_r);
 }
 
+/* `bearing` names a preset (a range cannot say which numbers are presets) */
+static fmi2Status check(AmbexInstance *inst, const char *prefix, int vr, double value)
+{
+    return vr == V_bearing ? ambex_plant_check_preset(inst, prefix, value) : fmi2OK;
+}
+
 const AmbexModel ambex_model = {"BearingPedestal", variables, N_VARIABLES, N_STATE, pack, start, NULL, step,
-                                calculate};
+                                calculate, check};

@@ -26,4 +26,4 @@ static void calculate(AmbexInstance *inst)
     v[V_i2] = i;
 }
 
-const AmbexModel ambex_model = {"BiasCurrent", variables, N_VARIABLES, 0, NULL, NULL, NULL, NULL, calculate};
+const AmbexModel ambex_model = {"BiasCurrent", variables, N_VARIABLES, 0, NULL, NULL, NULL, NULL, calculate, NULL};

@@ -20,4 +20,4 @@ static void calculate(AmbexInstance *inst)
 }
 
 const AmbexModel ambex_model = {"ExampleController", variables, N_VARIABLES, 0, NULL, NULL, NULL, NULL,
-                                calculate};
+                                calculate, NULL};

@@ -153,4 +153,11 @@ static void calculate(AmbexInstance *inst)
     inst->v[V_f_n] = pedestal_values(inst->v, &m_p, &k_p, &c_p) == 0 ? sqrt(k_p / m_p) / (2.0 * AMBEX_PI) : NAN;
 }
 
-const AmbexModel ambex_model = {"Pedestal", variables, N_VARIABLES, N_STATE, pack, start, on_set, step, calculate};
+/* `bearing` names a preset (a range cannot say which numbers are presets) */
+static fmi2Status check(AmbexInstance *inst, const char *prefix, int vr, double value)
+{
+    return vr == V_bearing ? ambex_plant_check_preset(inst, prefix, value) : fmi2OK;
+}
+
+const AmbexModel ambex_model = {"Pedestal", variables, N_VARIABLES, N_STATE, pack, start, on_set, step, calculate,
+    check};

@@ -80,6 +80,15 @@ int ambex_plant_apply_preset(AmbexPlantValues *v)
     return 0;
 }
 
+fmi2Status ambex_plant_check_preset(AmbexInstance *inst, const char *prefix, double value)
+{
+    int k;
+    for (k = 0; k < AMBEX_N_PRESETS; ++k)
+        if (AMBEX_PRESETS[k].number == value)
+            return fmi2OK;
+    return ambex_fail(inst, "%sbearing = %.0f is outside its allowed range: " AMBEX_PRESETS_ALLOWED, prefix, value);
+}
+
 /* parameters._defect: a dent of length l on the surface of radius `radius`, depth eq. (9), arc eq. (10);
  * `name` is "" for the inner-race dent (dent_length, dent_phase) or "defect<k>". */
 static fmi2Status make_defect(AmbexInstance *inst, const AmbexPlantValues *v, AmbexDefectKind kind, double length,

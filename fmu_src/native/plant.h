@@ -24,6 +24,10 @@ typedef struct {
  * parameters left at its start value. 0, or -1 if `bearing` names no preset. */
 int ambex_plant_apply_preset(AmbexPlantValues *v);
 
+/* Whether `value` of the parameter `bearing` names a preset; else fmi2Error, the message naming the
+ * presets as presets.require_preset does (`prefix` first). */
+fmi2Status ambex_plant_check_preset(AmbexInstance *inst, const char *prefix, double value);
+
 /* What the equations read, owned by the instance (inst->data). */
 typedef struct {
     AmbexBearing bearing;
