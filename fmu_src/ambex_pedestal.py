@@ -18,7 +18,9 @@ from ambex_model.catalog import INTERNAL_STEP, PLANT_PARAMETERS
 from ambex_model.parameters import PLANT_DEFAULTS as D0, ParameterError
 from ambex_model.presets import with_preset
 
-K_P_DEFAULT = D0["K_p"]  # N/m; one line, so that a variant with another stiffness is easy to derive
+# N/m; one line, so that a variant with another stiffness is easy to derive. Such a variant's start value
+# differs from the 61901's, so the preset leaves it alone (with_preset's rule) and gives m_p, c_p only.
+K_P_DEFAULT = D0["K_p"]
 
 
 class Pedestal(Fmi2Slave):
@@ -66,9 +68,9 @@ class Pedestal(Fmi2Slave):
         return math.sqrt(k_p / m_p) / (2.0 * math.pi)
 
     def _pack(self):
-        self._mkc = self._pedestal()
-        self._q = sp.pack_pedestal(*self._mkc, self.g)
-        self._h_stable = dyn.rk4_stable_step(*self._mkc)
+        self._mass_stiffness_damping = self._pedestal()
+        self._q = sp.pack_pedestal(*self._mass_stiffness_damping, self.g)
+        self._h_stable = dyn.rk4_stable_step(*self._mass_stiffness_damping)
 
     def initialize(self):
         if not math.isfinite(self.g):
@@ -91,7 +93,7 @@ class Pedestal(Fmi2Slave):
     def step(self, t, step_size):
         n, h = dyn.substeps(step_size, self.h_max)
         if h > self._h_stable:  # RK4 would amplify the pedestal's motion: numbers, not physics
-            m_p, k_p, c_p = self._mkc
+            m_p, k_p, c_p = self._mass_stiffness_damping
             self.fail(f"internal step h = {h!r} s is outside its allowed range: <= {self._h_stable:.6g} s, where RK4 "
                       f"is stable for m_p = {m_p!r} kg, K_p = {k_p!r} N/m, c_p = {c_p!r} N.s/m; "
                       f"reduce h_max (now {self.h_max!r} s)")
