@@ -248,6 +248,61 @@ def test_keyless_records_use_the_estimated_speed(name):
     assert abs(r.speed.rpm - 1797.0) < 0.05 * 1797.0
 
 
+def _comb(f0_hz, n_harmonics, t):
+    return sum(np.sin(2 * np.pi * k * f0_hz * t + k) for k in range(1, n_harmonics + 1))
+
+
+def test_one_comb_gives_its_speed_with_a_margin_over_every_unrelated_speed():
+    """Shaft harmonics of unit amplitude in white noise: the blind estimate is the comb's frequency, and
+    the margin is the harmonics' SNR less what the best chance comb reaches in noise. The SNR of a sine of
+    amplitude a against the median of Hann-windowed noise of deviation s, n samples, is
+    (a n / 4) / (s sqrt(3 n / 8 ln 2)); a chance comb reaches < 10 dB (diagnose's noise study)."""
+    fs, n, f0, s = 12_000.0, 120_000, 23.7, 3.0
+    t = np.arange(n) / fs
+    x = _comb(f0, 12, t) + s * np.random.default_rng(5).standard_normal(n)
+    est = dg.estimate_shaft_speed(x, fs)
+    snr_db = 20 * math.log10((n / 4) / (s * math.sqrt(3 * n / 8 * math.log(2))))
+    assert abs(est.shaft_hz - f0) < 1e-4 * f0
+    assert est.margin_db > snr_db - 10.0 > dg.SPEED_MARGIN_BLIND_DB, (est.margin_db, snr_db)
+
+
+def test_two_unrelated_combs_make_the_blind_speed_ambiguous_and_a_given_speed_settles_it():
+    """A second comb at 0.4 f_r (the CWRU rig's cage, whose lines with the shaft's lie on a grid of f_r/5):
+    both fit every tooth, so their scores differ by the noise alone and the margin is below the blind
+    threshold; the record is refused without a speed. Near a given speed (+-5 % holds no multiple of
+    0.4 f_r) the shaft comb is the only one and its speed is found."""
+    fs, n, fr, s = 12_000.0, 120_000, 29.93, 3.0
+    t = np.arange(n) / fs
+    x = _comb(fr, 12, t) + _comb(0.4 * fr, 30, t) + s * np.random.default_rng(6).standard_normal(n)
+    blind = dg.estimate_shaft_speed(x, fs)
+    assert blind.margin_db < dg.SPEED_MARGIN_BLIND_DB
+    with pytest.raises(ValueError, match="ambiguous"):
+        dg.diagnose_record(x, fs, "6205")
+    near = dg.diagnose_record(x, fs, "6205", shaft_hz=1797.0 / 60)
+    assert near.speed_source == "estimated near the given speed"
+    assert abs(near.speed.shaft_hz - fr) < 1e-4 * fr and near.speed.margin_db >= dg.SPEED_MARGIN_NEAR_DB
+
+
+@pytest.mark.parametrize("name", sorted(SHARED))
+def test_every_shared_record_settles_its_speed_near_the_nominal_one(name):
+    """Within +-5 % of the data set's nominal 1797 rpm each record's shaft comb beats every unrelated
+    comb by the near-speed margin, so its estimate, not the nominal speed, is used."""
+    m = dg.load_cwru_mat(cwru_file(name))
+    fs = 48_000.0 if "Normal" in name else 12_000.0
+    est = dg.estimate_shaft_speed(m["DE"], fs, approx_hz=1797.0 / 60)
+    assert est.margin_db >= dg.SPEED_MARGIN_NEAR_DB and est.harmonics >= 5
+
+
+def test_keyless_record_without_a_speed_is_refused_in_one_line(capsys):
+    """3001 has no RPM key; over 600-6000 rpm its lines fit 1795 rpm and 4875 rpm (a comb at 81.2 Hz,
+    half its BPFI) about equally, so `ambex diagnose` asks for --rpm instead of analysing at a wrong speed."""
+    from ambex.cli import main
+
+    rc = main(["diagnose", str(cwru_file("3001_0.mat"))])
+    err = capsys.readouterr().err
+    assert rc == 2 and "ambiguous" in err and "--rpm" in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_native_preset_table_is_the_python_one():
     """fmu_src/native/presets.h is written from ambex_model.presets.PRESETS: the same doubles, in order."""
     import re

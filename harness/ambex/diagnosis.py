@@ -923,8 +923,10 @@ def diagnose_record(
     Notes
     -----
     1. Speed (:func:`estimate_shaft_speed`): the shaft harmonics of the record, searched within +-5 % of
-       an approximate speed, refined to a fraction of a bin. If fewer than three harmonics stand out, the
-       approximate speed is used as given.
+       an approximate speed (or over :data:`SPEED_RANGE_HZ` without one), refined to a fraction of a bin.
+       The estimate is used if at least three harmonics stand out and no unrelated speed fits within
+       SPEED_MARGIN_NEAR_DB = 2 dB of it (SPEED_MARGIN_BLIND_DB = 6 dB without a given speed); otherwise the approximate speed is used as given, and without one
+       the record is refused (ValueError) rather than analysed at a speed the signal does not settle.
     2. Which envelope: by the record's kurtosis (:func:`kurtosis`; 3 for Gaussian noise).
 
        * Impulsive record (kurtosis >= IMPULSIVE_KURTOSIS = 4, i.e. excess kurtosis >= 1): cepstral
@@ -954,13 +956,21 @@ def diagnose_record(
         f_r, source = float(shaft_hz), "given"
     else:
         speed = estimate_shaft_speed(x, fs, approx_hz=shaft_hz)
-        if speed.harmonics >= 3:
+        needed_db = SPEED_MARGIN_BLIND_DB if shaft_hz is None else SPEED_MARGIN_NEAR_DB
+        if speed.harmonics >= 3 and speed.margin_db >= needed_db:
             f_r, source = speed.shaft_hz, "estimated" + (" near the given speed" if shaft_hz else "")
         elif shaft_hz is not None:
-            f_r, source = float(shaft_hz), "given (too few shaft harmonics to estimate)"
-        else:
+            f_r = float(shaft_hz)
+            source = ("given (too few shaft harmonics to estimate)" if speed.harmonics < 3 else
+                      f"given (the shaft harmonics fit {60 * speed.shaft_hz:.1f} and {60 * speed.rival_hz:.1f} rpm "
+                      f"about equally: margin {speed.margin_db:.1f} dB < {needed_db:g} dB)")
+        elif speed.harmonics < 3:
             raise ValueError("the shaft speed cannot be estimated (fewer than 3 shaft harmonics stand out): "
                              "give an approximate speed")
+        else:
+            raise ValueError(f"the shaft speed is ambiguous: the spectrum's harmonics fit {60 * speed.shaft_hz:.1f} "
+                             f"and {60 * speed.rival_hz:.1f} rpm about equally (margin {speed.margin_db:.1f} dB < "
+                             f"{needed_db:g} dB); give an approximate speed")
     k = kurtosis(x)
     if k >= IMPULSIVE_KURTOSIS:
         method = "pre-whitened full band"
@@ -1039,12 +1049,21 @@ class SpeedEstimate:
         Number of harmonics that entered the refinement.
     search_hz : (float, float)
         Range that was searched for the fundamental, Hz.
+    margin_db : float
+        How much better the chosen comb fits than the best comb of a shaft frequency that is not
+        harmonically related to it (ratio 1/3, 1/2, 1, 2 or 3 within 1 %), dB; inf when no such
+        frequency is in the search range. A small margin means that the spectrum's lines fit two
+        different speeds about equally (see :data:`SPEED_MARGIN_NEAR_DB`).
+    rival_hz : float
+        That best unrelated shaft frequency, Hz (NaN when there is none).
     """
 
     shaft_hz: float
     uncertainty_hz: float
     harmonics: int
     search_hz: tuple[float, float]
+    margin_db: float = math.inf
+    rival_hz: float = math.nan
 
     @property
     def rpm(self) -> float:
@@ -1055,6 +1074,17 @@ class SpeedEstimate:
 SPEED_RANGE_HZ = (10.0, 100.0)
 #: Relative half-width of the search around an approximate speed given by the user.
 SPEED_SEARCH_REL = 0.05
+#: Margins (dB, see SpeedEstimate.margin_db) from which diagnose_record trusts an estimated speed: within
+#: +-SPEED_SEARCH_REL of a given speed, and over SPEED_RANGE_HZ without one, which holds about 20 times as
+#: many candidate speeds, so that a chance comb fits better there. Measured on the eight shared CWRU records
+#: cut into 1, 2, 4 and 8 pieces (120 signals of 1.3-10 s): of the estimates that were off by more than
+#: 0.5 %, none had a margin above 1.5 dB within +-5 % of the nominal speed, nor above 5.2 dB over 600-6000 rpm,
+#: where the test rig's lines (shaft, cage at 0.4 f_r, bearing families) lie on a grid of f_r / 5 and fit
+#: 0.4, 0.8, 1.2, 1.8 or 2.7 f_r nearly as well as f_r. Every full record has >= 8 dB within +-5 %, and all
+#: but one < 6 dB over 600-6000 rpm: without a speed to start from such a record is refused rather than
+#: analysed at a wrong speed.
+SPEED_MARGIN_NEAR_DB = 2.0
+SPEED_MARGIN_BLIND_DB = 6.0
 
 
 def estimate_shaft_speed(
@@ -1095,7 +1125,7 @@ def estimate_shaft_speed(
     -----
     Amplitude spectrum of the Hann-windowed record zero-padded to four
     times its length (df = fs / 4n).  Every candidate f on a grid fine
-    enough to move the K-th harmonic by half a bin scores the mean over k of
+    enough to move the K-th harmonic by half a bin scores the median over k of
     log(peak near k f / local median floor), the peaks clipped at the floor
     so that a missing harmonic costs as much as noise.  A fundamental
     scores higher than its half (half the comb hits nothing) and, when the
@@ -1105,6 +1135,11 @@ def estimate_shaft_speed(
     that stands `min_snr_db` above its floor is located by parabolic
     interpolation of the log amplitude, and f_r is the k^2-weighted mean of
     f_k / k (the k-th harmonic pins f_r k times more tightly).
+
+    The margin (`SpeedEstimate.margin_db`) compares the chosen comb's score with the best score of the
+    frequencies in the search range that are not 1/3, 1/2, 1, 2 or 3 times it. The estimate says how
+    unique it is; whether to trust it is the caller's decision (:func:`diagnose_record` uses
+    :data:`SPEED_MARGIN_NEAR_DB` and :data:`SPEED_MARGIN_BLIND_DB`).
     """
     from scipy.ndimage import maximum_filter1d, median_filter
 
@@ -1156,6 +1191,17 @@ def estimate_shaft_speed(
                 stepped = True
                 break
 
+    # the best comb of a speed that is not a harmonic relative of the chosen one: how unique the choice is
+    related = np.zeros(grid.size, dtype=bool)
+    for r in (1 / 3, 1 / 2, 1.0, 2.0, 3.0):
+        related |= np.abs(grid / (r * f_best) - 1.0) < 0.01
+    to_db = 20.0 / math.log(10.0)
+    if related.all():
+        margin_db, rival_hz = math.inf, math.nan
+    else:
+        j = int(np.argmax(np.where(related, -np.inf, scores)))
+        margin_db, rival_hz = float(to_db * (scores[related].max() - scores[j])), float(grid[j])
+
     # refine: parabolic peak of the log amplitude near each harmonic
     estimates, weights = [], []
     logs = np.log(np.maximum(spec, 1e-300))
@@ -1172,9 +1218,10 @@ def estimate_shaft_speed(
         estimates.append((i + off) * df / k)
         weights.append(float(k * k))
     if not estimates:
-        return SpeedEstimate(f_best, df, 0, (lo, hi))
+        return SpeedEstimate(f_best, df, 0, (lo, hi), margin_db, rival_hz)
     e, wk = np.asarray(estimates), np.asarray(weights)
     f_hat = float(np.sum(wk * e) / np.sum(wk))
     k_top = int(np.sqrt(wk.max()))
     spread = float(np.sqrt(np.sum(wk * (e - f_hat) ** 2) / np.sum(wk)) / math.sqrt(e.size)) if e.size > 1 else 0.0
-    return SpeedEstimate(f_hat, max(spread, df / (math.sqrt(12.0) * k_top)), int(e.size), (lo, hi))
+    return SpeedEstimate(f_hat, max(spread, df / (math.sqrt(12.0) * k_top)), int(e.size), (lo, hi), margin_db,
+                         rival_hz)

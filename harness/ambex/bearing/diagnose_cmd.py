@@ -451,16 +451,19 @@ def _analyse(args, path: Path):
                             threshold_db=dg.DEFAULT_THRESHOLD_DB if args.threshold_db is None else args.threshold_db)
     except ValueError as e:  # no speed to be had, or fault families above fs/2 for this speed and sampling rate
         if "speed" in str(e):
-            raise InputError(f"{path}: shaft speed unknown: give --rpm ({e})") from None
+            raise InputError(f"{path}: {e} (--rpm)") from None
         raise InputError(f"cannot analyse {path} at {fs:g} Hz: {e}") from None
     given = f"given {rpm:g} rpm ({meta['rpm_source']})" if rpm is not None else "no speed given"
     sp = record.speed
     if sp is not None:
         meta["speed_estimate"] = {"rpm": sp.rpm, "uncertainty_rpm": 60 * sp.uncertainty_hz,
                                   "harmonics": sp.harmonics, "search_rpm": [60 * sp.search_hz[0],
-                                                                             60 * sp.search_hz[1]]}
+                                                                             60 * sp.search_hz[1]],
+                                  "margin_db": sp.margin_db if math.isfinite(sp.margin_db) else None,
+                                  "rival_rpm": 60 * sp.rival_hz if math.isfinite(sp.rival_hz) else None}
+        margin = (f", {sp.margin_db:.1f} dB above any unrelated speed" if math.isfinite(sp.margin_db) else "")
         est = (f"estimated {sp.rpm:.1f} +- {60 * sp.uncertainty_hz:.2f} rpm from {sp.harmonics} shaft harmonics"
-               if sp.harmonics else "too few shaft harmonics to estimate")
+               f"{margin}" if sp.harmonics else "too few shaft harmonics to estimate")
     else:
         est = "used as exact"
     meta["rpm_used"] = 60.0 * d.frequencies.shaft_hz
