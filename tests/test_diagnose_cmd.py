@@ -175,3 +175,44 @@ def test_ambex_results_need_no_options(tmp_path, capsys):
     assert d["input"]["signal"] == "BearingPedestal.a_y_p"
     assert d["input"]["rpm"] == 60 * FR
     assert d["classification"] == "inner race"
+
+
+def _copy_at_rate(src: Path, dst: Path, up: int = 1) -> Path:
+    """`src` under another name, its *_time signals resampled by `up` (an ideal 12 -> 48 kHz recording)."""
+    from scipy.io import loadmat, savemat
+    from scipy.signal import resample_poly
+
+    m = loadmat(str(src))
+    savemat(str(dst), {k: (resample_poly(v.ravel(), up, 1)[:, None] if k.endswith("_time") and up > 1 else v)
+                       for k, v in m.items() if not k.startswith("__")})
+    return dst
+
+
+@pytest.mark.parametrize("name, up, fs, label", [
+    ("106_48k.mat", 4, 48_000.0, "inner race"),      # a fault record at 48 kHz whose name does not say so
+    ("106_normal.mat", 1, 12_000.0, "inner race"),   # a 12 kHz record whose name says 'normal'
+])
+def test_cwru_rate_is_checked_by_the_shaft_harmonics(tmp_path, capsys, name, up, fs, label):
+    """A .mat file does not store its rate. Read 4 times too slow, the record's f_r forms a full comb at a
+    quarter of its RPM key; read 4 times too fast, nothing settles near the key: the other rate is taken,
+    and the speed then agrees with the key (1772 rpm) within 0.5 %."""
+    js = tmp_path / "r.json"
+    rc = diagnose_cmd.run(parse([_copy_at_rate(cwru_106(), tmp_path / name, up), "--json", js]))
+    assert rc == 0
+    d = json.loads(js.read_text())
+    assert d["fs_hz"] == fs and "shaft harmonics" in d["input"]["fs_source"]
+    assert abs(d["input"]["rpm_used"] / 1772.0 - 1) < 0.005 and d["classification"] == label
+
+
+def test_cwru_baseline_under_a_plain_name_is_read_at_48_khz(tmp_path, capsys):
+    """97 (the 48 kHz healthy baseline) copied to 97.mat: by the name it would be 12 kHz, where its
+    harmonics 4k f_r fit the key's speed but its f_r makes a full comb at a quarter of it."""
+    base = cwru_106().with_name("97_Normal_0.mat")
+    if not base.is_file():
+        pytest.skip("CWRU record 97_Normal_0.mat not found")
+    js = tmp_path / "r.json"
+    rc = diagnose_cmd.run(parse([_copy_at_rate(base, tmp_path / "97.mat"), "--json", js]))
+    assert rc == 0
+    d = json.loads(js.read_text())
+    assert d["fs_hz"] == 48_000.0 and abs(d["input"]["rpm_used"] / 1796.0 - 1) < 0.005
+    assert d["classification"] == "none"

@@ -247,6 +247,43 @@ def _band(text: str | None):
     return lo, hi
 
 
+def _cwru_rate(x: np.ndarray, path: Path, rpm: float | None) -> tuple[float, str]:
+    """The sampling rate of a CWRU .mat record, which the file does not store: 12 or 48 kHz.
+
+    By the name first: the normal baselines, whose names say 'normal', were taken at 48 kHz, the fault
+    records at 12 kHz (the drive-end faults also at 48 kHz, in files whose names do not say so). Where a
+    speed is known (RPM key or --rpm) the shaft harmonics check the rate. Read at a rate 4 times too low,
+    every frequency looks 4 times lower: the harmonics 4k f_r still form a comb at the given speed, but the
+    record's own f_r then forms a full comb at a quarter of it. Read 4 times too high, no comb settles near
+    the given speed. A rate is consistent if the speed settles (dg.SPEED_MARGIN_NEAR_DB) and its quarter
+    does not; the name's rate is kept unless only the other one is consistent.
+    """
+    by_name = CWRU_BASELINE_FS if "normal" in path.stem.lower() else dg.CWRU_FS
+    if rpm is None or not (rpm > 0 and math.isfinite(rpm)):
+        return by_name, "by the file name (no speed to check it against)"
+
+    def settles(fs, f_hz, harmonics, margin_db):
+        try:
+            est = dg.estimate_shaft_speed(x, fs, approx_hz=f_hz)
+        except ValueError:  # the harmonics lie above fs/2 at this rate
+            return False
+        return est.harmonics >= harmonics and est.margin_db >= margin_db
+
+    def consistent(fs):
+        # the quarter must be a full comb (8 of 10 harmonics, the blind margin) to contradict a rate: a comb
+        # of chance there reaches 5 harmonics and 2 dB (97 at 48 kHz)
+        return (settles(fs, rpm / 60.0, 3, dg.SPEED_MARGIN_NEAR_DB)
+                and not settles(fs, rpm / 240.0, 8, dg.SPEED_MARGIN_BLIND_DB))
+
+    if consistent(by_name):
+        return by_name, "by the file name, confirmed by the shaft harmonics"
+    other = dg.CWRU_FS if by_name == CWRU_BASELINE_FS else CWRU_BASELINE_FS
+    if consistent(other):
+        return other, (f"{other:g} Hz from the shaft harmonics near {rpm:g} rpm, which do not fit {by_name:g} Hz "
+                       "(the file name's rate)")
+    return by_name, "by the file name (the shaft harmonics fit neither 12 nor 48 kHz)"
+
+
 def _load(args, path: Path):
     if not path.is_file():
         raise InputError(f"{path}: no such file")
@@ -254,12 +291,15 @@ def _load(args, path: Path):
     suffix = path.suffix.lower()
     if suffix == ".mat":
         signal, x, rpm, rpm_key = _read_mat(path, args.signal)
-        fs = args.fs if args.fs is not None else (CWRU_BASELINE_FS if "normal" in path.stem.lower() else dg.CWRU_FS)
         t0 = 0.0
         t = None
         meta["rpm_source"] = "--rpm" if args.rpm is not None else (f"mat key {rpm_key}" if rpm is not None else None)
         rpm = args.rpm if args.rpm is not None else rpm
         meta["rpm_exact"] = False
+        if args.fs is not None:
+            fs = args.fs
+        else:
+            fs, meta["fs_source"] = _cwru_rate(x, path, rpm)
     elif suffix in (".csv", ".txt"):
         signal, x, t = _read_csv(path, args.signal)
         if args.fs is not None:
@@ -313,7 +353,7 @@ def _table(d: dg.Diagnosis, meta: dict, bearing: str) -> str:
     out = [
         f"file     {meta['file']}  signal {meta['signal']}",
         f"window   {meta['t_start_s']:.4g}-{meta['t_stop_s']:.4g} s, {d.n_samples} samples at {d.fs:g} Hz, "
-        f"resolution {d.resolution_hz:.3g} Hz",
+        f"resolution {d.resolution_hz:.3g} Hz" + (f"; rate {meta['fs_source']}" if meta.get("fs_source") else ""),
         f"speed    {meta['speed_line']}, bearing {bearing}",
         f"kinematics  BPFI {ff.bpfi_hz:.2f}  BPFO {ff.bpfo_hz:.2f}  BSF {ff.bsf_hz:.2f}  2BSF {ff.ball_pass_hz:.2f}  "
         f"FTF {ff.ftf_hz:.2f} Hz",
