@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import re
 
 import numpy as np
 import pytest
@@ -27,6 +28,7 @@ FMU_BUILDS = ("python", "native")
 
 # The 6205 preset's pedestal as the presets module states it (assumptions, not measured), and Table 2's.
 M_6205, K_6205, C_6205 = 10.0, 1e8, 1.6e4
+M_S_6205, C_S_6205 = 5.0, 400.0  # the shaft's mass and the bearing's damping
 M_61901, K_61901, C_61901 = 2.0, 1.5e7, 3000.0
 G = 9.81
 H = 5e-5
@@ -47,6 +49,7 @@ def rk4_gain(m_kg: float, k_n_per_m: float, c_n_s_per_m: float, h_s: float) -> f
 
 def test_the_preset_states_what_this_module_assumes():
     assert (PRESETS[6205]["m_p"], PRESETS[6205]["K_p"], PRESETS[6205]["c_p"]) == (M_6205, K_6205, C_6205)
+    assert (PRESETS[6205]["m_s"], PRESETS[6205]["c_s"]) == (M_S_6205, C_S_6205)
     assert (PRESETS[61901]["m_p"], PRESETS[61901]["K_p"], PRESETS[61901]["c_p"]) == (M_61901, K_61901, C_61901)
     assert C_6205 / (2.0 * math.sqrt(M_6205 * K_6205)) == pytest.approx(0.25, abs=0.005)  # damping ratio
 
@@ -76,24 +79,29 @@ def test_static_equilibrium_of_the_6205_pedestal(fmu_paths, open_fmu):
     assert abs(ped.get("v_y_p")) < 1e-9 and abs(ped.get("a_y_p")) < 1e-3
 
 
-def test_stability_check_uses_the_preset_values(fmu_paths, open_fmu):
-    """RK4's stability limit on the step follows the preset's pedestal: h = 1 ms is stable for Table 2's
-    (|R| < 1) and not for the stiffer 6205's, which the FMU must refuse; the default h_max = 5e-6 s is
-    stable for both."""
-    h = 1e-3
-    assert rk4_gain(M_61901, K_61901, C_61901, h) < 1.0 < rk4_gain(M_6205, K_6205, C_6205, h)
+@pytest.mark.parametrize("model, h, modes", [("Pedestal", 1e-3, (M_6205, K_6205, C_6205)),
+                                             ("BearingPedestal", 1e-3, (M_6205, K_6205, C_6205)),
+                                             ("Bearing", 0.05, (M_S_6205, 0.0, C_S_6205))])
+def test_stability_check_uses_the_preset_values(fmu_paths, open_fmu, model, h, modes):
+    """RK4's stability limit on the internal step follows the preset: the FMU refuses h and names the limit
+    of the 6205's linear modes (pedestal m_p, K_p, c_p; for Bearing the shaft's m_s, c_s), which is where
+    |R(lambda h)| crosses 1; the 61901's limit is another. The default h_max = 5e-6 s is stable for both."""
     for m, k, c in ((M_61901, K_61901, C_61901), (M_6205, K_6205, C_6205)):
         assert rk4_gain(m, k, c, 5e-6) <= 1.0
-    ok = open_fmu(fmu_paths["Pedestal"], {"h_max": h})
-    ok.step(h)
-    assert ok.log.errors() == []
-    refused = open_fmu(fmu_paths["Pedestal"], {"bearing": 6205, "h_max": h})
+    refused = open_fmu(fmu_paths[model], {"bearing": 6205, "h_max": h})
     with pytest.raises(FMICallException) as exc:
         refused.step(h)
     assert exc.value.status == FMI2_ERROR
-    assert any("h = 0.001 s is outside its allowed range" in m and "K_p = 100000000.0 N/m" in m
-               for m in refused.log.errors())
-    defaults = open_fmu(fmu_paths["Pedestal"], {"bearing": 6205})
+    message = next(m for m in refused.log.errors() if f"internal step h = {h!r} s is outside its allowed range" in m)
+    limit = float(re.search(r"<= ([0-9.e+-]+) s", message).group(1))
+    assert rk4_gain(*modes, limit * (1 - 1e-4)) <= 1.0 < rk4_gain(*modes, limit * (1 + 1e-4))
+    if model == "Pedestal":  # 1 ms: stable for Table 2's pedestal, not for the 6205's
+        assert "K_p = 100000000.0 N/m" in message
+        assert rk4_gain(M_61901, K_61901, C_61901, h) < 1.0 < rk4_gain(M_6205, K_6205, C_6205, h)
+        ok = open_fmu(fmu_paths[model], {"h_max": h})
+        ok.step(h)
+        assert ok.log.errors() == []
+    defaults = open_fmu(fmu_paths[model], {"bearing": 6205})
     defaults.step(H)
     assert defaults.log.errors() == []
 
