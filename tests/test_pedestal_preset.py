@@ -79,6 +79,22 @@ def test_static_equilibrium_of_the_6205_pedestal(fmu_paths, open_fmu):
     assert abs(ped.get("v_y_p")) < 1e-9 and abs(ped.get("a_y_p")) < 1e-3
 
 
+def test_python_and_native_pedestal_agree_under_the_6205_preset(python_fmu_dir, native_fmu_dir, open_fmu):
+    """The same f_n and the same motion towards the equilibrium at every step (to 1e-9 relative, as the
+    other native-vs-Python comparisons), under a force that changes every step."""
+    runs = []
+    for folder in (python_fmu_dir, native_fmu_dir):
+        ped = open_fmu(folder / "Pedestal.fmu", {"bearing": 6205})
+        rows = [ped.get("f_n")]
+        for k in range(200):
+            ped.set(F_by=-50.0 + 10.0 * math.sin(0.3 * k))
+            ped.step(H)
+            rows += ped.get_reals(["y_p", "v_y_p", "a_y_p"])
+        runs.append(np.array(rows))
+    assert runs[0][0] == pytest.approx(natural_frequency(M_6205, K_6205), rel=1e-12)
+    assert np.all(np.abs(runs[1] - runs[0]) <= 1e-9 * np.abs(runs[0]))
+
+
 @pytest.mark.parametrize("model, h, modes", [("Pedestal", 1e-3, (M_6205, K_6205, C_6205)),
                                              ("BearingPedestal", 1e-3, (M_6205, K_6205, C_6205)),
                                              ("Bearing", 0.05, (M_S_6205, 0.0, C_S_6205))])
