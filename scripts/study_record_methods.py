@@ -1,6 +1,6 @@
 """Study behind the choice of :func:`ambex.diagnosis.diagnose_record`: indicators of every variant on every record.
 
-Run: python scripts/study_record_methods.py [CWRU_DIR [SIM_CACHE_DIR [VARIANT,... | halves]]]
+Run: python scripts/study_record_methods.py [CWRU_DIR [SIM_CACHE_DIR [VARIANT,... | halves | speed]]]
 (the five simulated CWRU cases of ambex.bearing.cwru are simulated, ~10 s, or read from SIM_CACHE_DIR).
 Prints, per variant, each record's fault indicators (dB) and the worst-case margin over the shared CWRU
 records, the simulated CWRU cases and noise-only signals. No asserts: this is the measurement the method in
@@ -261,8 +261,38 @@ def halves():
         print(f"{stem:12s} {lab:10s} | " + " | ".join(out))
 
 
+def speed_margins():
+    """The study behind dg.SPEED_MARGIN_NEAR_DB and SPEED_MARGIN_BLIND_DB: each shared record cut into 1, 2,
+    4 and 8 pieces, its speed estimated near the nominal 1797 rpm and over the whole SPEED_RANGE_HZ, each
+    estimate's margin against whether it lies within 0.5 % of the full record's estimate."""
+    found = {"near": [], "blind": []}
+    for stem in LABELS:
+        m = dg.load_cwru_mat(CWRU / f"{stem}.mat")
+        fs = 48_000.0 if "Normal" in stem else 12_000.0
+        truth = dg.estimate_shaft_speed(m["DE"], fs, approx_hz=1797.0 / 60).shaft_hz
+        for pieces in (1, 2, 4, 8):
+            n = m["DE"].size // pieces
+            row = []
+            for k in range(pieces):
+                x = m["DE"][k * n:(k + 1) * n]
+                for mode, approx in (("near", 1797.0 / 60), ("blind", None)):
+                    est = dg.estimate_shaft_speed(x, fs, approx_hz=approx)
+                    right = abs(est.shaft_hz / truth - 1) < 0.005
+                    found[mode].append((right, est.margin_db))
+                    row.append(f"{mode[0]} {100 * (est.shaft_hz / truth - 1):+7.2f}% {est.margin_db:5.1f}dB")
+            print(f"{stem:12s} {pieces} pieces | " + " | ".join(row))
+    for mode, rows in found.items():
+        wrong = [mg for ok, mg in rows if not ok]
+        right = [mg for ok, mg in rows if ok]
+        print(f"{mode:5s}: {len(right)} within 0.5 %, {len(wrong)} off; largest margin of one off: "
+              f"{max(wrong) if wrong else float('nan'):.1f} dB; right ones above it: "
+              f"{sum(mg > max(wrong, default=-1e9) for mg in right)}")
+
+
 if __name__ == "__main__":
     if sys.argv[3:] == ["halves"]:
         halves()
+    elif sys.argv[3:] == ["speed"]:
+        speed_margins()
     else:
         main()
