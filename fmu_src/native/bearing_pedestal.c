@@ -102,9 +102,11 @@ static fmi2Status pack(AmbexInstance *inst)
 {
     const AmbexPlantValues p = plant_values(inst->v);
     const fmi2Status status = ambex_plant_pack(inst, &p);
-    if (status == fmi2OK) { /* the pedestal's modes and the shaft's damping */
-        const double pedestal = ambex_rk4_stable_step(p.m_p, p.K_p, p.c_p);
-        const double shaft = ambex_rk4_stable_step(p.m_s, 0.0, p.c_s);
+    if (status == fmi2OK) { /* the pedestal's modes and the shaft's damping, with the preset's values */
+        const AmbexPlantMasses *m = &((AmbexPlantData *)inst->data)->masses;
+        const double pedestal = ambex_rk4_stable_step(m->pedestal_mass_kg, m->pedestal_stiffness,
+                                                      m->pedestal_damping);
+        const double shaft = ambex_rk4_stable_step(m->shaft_mass_kg, 0.0, m->bearing_damping);
         ((AmbexPlantData *)inst->data)->h_stable = pedestal < shaft ? pedestal : shaft;
     }
     return status;
@@ -176,5 +178,11 @@ static void calculate(AmbexInstance *inst)
     ambex_plant_characteristics(&p, inst->v + V_f_r);
 }
 
+/* `bearing` names a preset (a range cannot say which numbers are presets) */
+static fmi2Status check(AmbexInstance *inst, const char *prefix, int vr, double value)
+{
+    return vr == V_bearing ? ambex_plant_check_preset(inst, prefix, value) : fmi2OK;
+}
+
 const AmbexModel ambex_model = {"BearingPedestal", variables, N_VARIABLES, N_STATE, pack, start, NULL, step,
-                                calculate};
+                                calculate, check};
