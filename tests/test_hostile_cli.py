@@ -156,7 +156,7 @@ def test_deeply_nested_sidecar_is_ignored(tmp_path, capsys):
     csv = write_csv(tmp_path / "r.csv", sidecar=False)
     csv.with_suffix(".json").write_text("[" * 100_000 + "]" * 100_000)
     status, out = diagnose(capsys, csv)
-    assert status == 2 and "Traceback" not in out.err and "shaft speed unknown: give --rpm" in out.err
+    assert status == 2 and "Traceback" not in out.err and "give an approximate speed (--rpm)" in out.err
 
 
 @pytest.mark.parametrize("content, pattern", [
