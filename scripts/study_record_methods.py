@@ -262,7 +262,7 @@ def halves():
 
 
 def speed_margins():
-    """The study behind dg.SPEED_MARGIN_NEAR_DB and SPEED_MARGIN_BLIND_DB: each shared record cut into 1, 2,
+    """The study behind dg.SPEED_MARGIN_DB: each shared record cut into 1, 2,
     4 and 8 pieces, its speed estimated near the nominal 1797 rpm and over the whole SPEED_RANGE_HZ, each
     estimate's margin against whether it lies within 0.5 % of the full record's estimate."""
     found = {"near": [], "blind": []}

@@ -263,7 +263,7 @@ def test_one_comb_gives_its_speed_with_a_margin_over_every_unrelated_speed():
     est = dg.estimate_shaft_speed(x, fs)
     snr_db = 20 * math.log10((n / 4) / (s * math.sqrt(3 * n / 8 * math.log(2))))
     assert abs(est.shaft_hz - f0) < 1e-4 * f0
-    assert est.margin_db > snr_db - 10.0 > dg.SPEED_MARGIN_BLIND_DB, (est.margin_db, snr_db)
+    assert est.margin_db > snr_db - 10.0 > dg.SPEED_MARGIN_DB, (est.margin_db, snr_db)
 
 
 def test_two_unrelated_combs_make_the_blind_speed_ambiguous_and_a_given_speed_settles_it():
@@ -275,12 +275,24 @@ def test_two_unrelated_combs_make_the_blind_speed_ambiguous_and_a_given_speed_se
     t = np.arange(n) / fs
     x = _comb(fr, 12, t) + _comb(0.4 * fr, 30, t) + s * np.random.default_rng(6).standard_normal(n)
     blind = dg.estimate_shaft_speed(x, fs)
-    assert blind.margin_db < dg.SPEED_MARGIN_BLIND_DB
+    assert blind.margin_db < dg.SPEED_MARGIN_DB
     with pytest.raises(ValueError, match="ambiguous"):
         dg.diagnose_record(x, fs, "6205")
     near = dg.diagnose_record(x, fs, "6205", shaft_hz=1797.0 / 60)
     assert near.speed_source == "estimated near the given speed"
-    assert abs(near.speed.shaft_hz - fr) < 1e-4 * fr and near.speed.margin_db >= dg.SPEED_MARGIN_NEAR_DB
+    assert abs(near.speed.shaft_hz - fr) < 1e-4 * fr and near.speed.margin_db >= dg.SPEED_MARGIN_DB
+
+
+def test_a_record_too_short_to_resolve_the_search_range_uses_the_given_speed():
+    """1.2 s at 12 kHz: the Hann main lobe (+-2 bins of 0.83 Hz) is wider than +-5 % of 30 Hz, so every
+    speed of the narrowed search lies on the fundamental's own peak and none can be told from another:
+    no margin, and the given speed is used as it is, although all harmonics stand out."""
+    fs, n, fr = 12_000.0, 14_400, 29.93
+    x = _comb(fr, 12, np.arange(n) / fs) + 0.3 * np.random.default_rng(7).standard_normal(n)
+    assert 2 * 2 * fs / n > 2 * 0.05 * 1797.0 / 60  # the main lobe spans the search range
+    r = dg.diagnose_record(x, fs, "6205", shaft_hz=1797.0 / 60)
+    assert math.isnan(r.speed.margin_db) and r.diagnosis.frequencies.shaft_hz == 1797.0 / 60
+    assert r.speed.harmonics >= 10 and "too short" in r.speed_source
 
 
 @pytest.mark.parametrize("name", sorted(SHARED))
@@ -290,7 +302,7 @@ def test_every_shared_record_settles_its_speed_near_the_nominal_one(name):
     m = dg.load_cwru_mat(cwru_file(name))
     fs = 48_000.0 if "Normal" in name else 12_000.0
     est = dg.estimate_shaft_speed(m["DE"], fs, approx_hz=1797.0 / 60)
-    assert est.margin_db >= dg.SPEED_MARGIN_NEAR_DB and est.harmonics >= 5
+    assert est.margin_db >= dg.SPEED_MARGIN_DB and est.harmonics >= 5
 
 
 def test_keyless_record_without_a_speed_is_refused_in_one_line(capsys):

@@ -216,3 +216,40 @@ def test_cwru_baseline_under_a_plain_name_is_read_at_48_khz(tmp_path, capsys):
     d = json.loads(js.read_text())
     assert d["fs_hz"] == 48_000.0 and abs(d["input"]["rpm_used"] / 1796.0 - 1) < 0.005
     assert d["classification"] == "none"
+
+
+def test_batch_refuses_one_record_and_still_writes_the_table(tmp_path, capsys):
+    """A folder holding 106 (RPM key) and 3001 (none, its speed ambiguous without one): 3001 is refused with
+    its reason, 106 is diagnosed and tabled, the JSON is written, and the exit status says that not all
+    were analysed."""
+    base = cwru_106().parent
+    if not (base / "3001_0.mat").is_file():
+        pytest.skip("CWRU record 3001_0.mat not found")
+    folder = tmp_path / "records"
+    folder.mkdir()
+    for name in ("106_1.mat", "3001_0.mat"):
+        (folder / name).write_bytes((base / name).read_bytes())
+    labels = tmp_path / "labels.csv"
+    labels.write_text("file,label\n106_1.mat,inner race\n3001_0.mat,inner race\n")
+    js = tmp_path / "c.json"
+    rc = diagnose_cmd.run(parse([folder, "--labels", labels, "--json", js]))
+    out = capsys.readouterr()
+    assert rc == 2 and len(out.err.strip().splitlines()) == 1 and "ambiguous" in out.err
+    d = json.loads(js.read_text())
+    assert d["total"] == 1 and d["refused"] == 1 and d["right"] == 1
+    assert d["confusion"]["inner race"]["inner race"] == 1
+    refused = [r for r in d["records"] if r["classification"] is None]
+    assert [Path(r["file"]).name for r in refused] == ["3001_0.mat"] and "--rpm" in refused[0]["refused"]
+
+
+def test_speed_whose_fault_lines_leave_no_band_is_refused_in_one_line(capsys):
+    """At 20000 rpm the 6205's 3 x BPFI + f_r needs a band from 2.4 (3 x 5.4152 + 1) f_r / 2 = 6898 Hz,
+    above 0.9 fs/2 = 5400 Hz at 12 kHz: no band can hold the fault lines. (3001 is not impulsive, so it is
+    analysed in a band.)"""
+    rec = cwru_106().with_name("3001_0.mat")
+    if not rec.is_file():
+        pytest.skip("CWRU record 3001_0.mat not found")
+    rc = diagnose_cmd.run(parse([rec, "--rpm", 20000]))
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "too high for the sampling rate" in err
+    assert "6898 Hz" in err and "5400 Hz" in err

@@ -178,7 +178,7 @@ def _edited(args, prog: str):
             for note in sim.notes:
                 print(f"{prog}: {note}", file=sys.stderr)
     for item in args.set:
-        name, value = _pair(item, "--set", "COMP.VAR=VALUE")
+        name, value = _pair(item, "--set", "COMP.VAR=VALUE or VAR=VALUE")
         sim.set(name, value)
     sim.check()
     return sim

@@ -305,6 +305,9 @@ def select_band(
         for lo in starts:
             b = (float(lo), float(lo + bw))
             table.append((b[0], b[1], spectral_kurtosis(x, fs, b, order=order)))
+    if not table and lo_min >= top:
+        raise ValueError(f"no band fits between the fault lines' {lo_min:.0f} Hz and 0.9 fs/2 = {top:.0f} Hz: "
+                         "the fault frequencies at this speed are too high for the sampling rate")
     if not table:  # record too slowly sampled for any band: use everything above lo_min
         b = (lo_min, top)
         table.append((b[0], b[1], spectral_kurtosis(x, fs, b, order=order)))
@@ -925,7 +928,7 @@ def diagnose_record(
     1. Speed (:func:`estimate_shaft_speed`): the shaft harmonics of the record, searched within +-5 % of
        an approximate speed (or over :data:`SPEED_RANGE_HZ` without one), refined to a fraction of a bin.
        The estimate is used if at least three harmonics stand out and no unrelated speed fits within
-       SPEED_MARGIN_NEAR_DB = 2 dB of it (SPEED_MARGIN_BLIND_DB = 6 dB without a given speed); otherwise the approximate speed is used as given, and without one
+       SPEED_MARGIN_DB = 6 dB of it; otherwise the approximate speed is used as given, and without one
        the record is refused (ValueError) rather than analysed at a speed the signal does not settle.
     2. Which envelope: by the record's kurtosis (:func:`kurtosis`; 3 for Gaussian noise).
 
@@ -956,14 +959,19 @@ def diagnose_record(
         f_r, source = float(shaft_hz), "given"
     else:
         speed = estimate_shaft_speed(x, fs, approx_hz=shaft_hz)
-        needed_db = SPEED_MARGIN_BLIND_DB if shaft_hz is None else SPEED_MARGIN_NEAR_DB
+        needed_db = SPEED_MARGIN_DB
         if speed.harmonics >= 3 and speed.margin_db >= needed_db:
             f_r, source = speed.shaft_hz, "estimated" + (" near the given speed" if shaft_hz else "")
         elif shaft_hz is not None:
             f_r = float(shaft_hz)
-            source = ("given (too few shaft harmonics to estimate)" if speed.harmonics < 3 else
-                      f"given (the shaft harmonics fit {60 * speed.shaft_hz:.1f} and {60 * speed.rival_hz:.1f} rpm "
-                      f"about equally: margin {speed.margin_db:.1f} dB < {needed_db:g} dB)")
+            if speed.harmonics < 3:
+                source = "given (too few shaft harmonics to estimate)"
+            elif math.isnan(speed.margin_db):
+                source = (f"given (the record is too short to tell the speeds within +-{100 * SPEED_SEARCH_REL:g} % "
+                          "apart)")
+            else:
+                source = (f"given (the shaft harmonics fit {60 * speed.shaft_hz:.1f} and {60 * speed.rival_hz:.1f} "
+                          f"rpm about equally: margin {speed.margin_db:.1f} dB < {needed_db:g} dB)")
         elif speed.harmonics < 3:
             raise ValueError("the shaft speed cannot be estimated (fewer than 3 shaft harmonics stand out): "
                              "give an approximate speed")
@@ -1051,9 +1059,10 @@ class SpeedEstimate:
         Range that was searched for the fundamental, Hz.
     margin_db : float
         How much better the chosen comb fits than the best comb of a shaft frequency that is not
-        harmonically related to it (ratio 1/3, 1/2, 1, 2 or 3 within 1 %), dB; inf when no such
-        frequency is in the search range. A small margin means that the spectrum's lines fit two
-        different speeds about equally (see :data:`SPEED_MARGIN_NEAR_DB`).
+        harmonically related to it (ratio 1/3, 1/2, 1, 2 or 3 within 1 % or within the main lobe of
+        the fundamental's line), dB; NaN when every frequency of the search range is related, i.e. the
+        record is too short to tell them apart. A small margin means that the spectrum's lines fit two
+        different speeds about equally (see :data:`SPEED_MARGIN_DB`).
     rival_hz : float
         That best unrelated shaft frequency, Hz (NaN when there is none).
     """
@@ -1062,7 +1071,7 @@ class SpeedEstimate:
     uncertainty_hz: float
     harmonics: int
     search_hz: tuple[float, float]
-    margin_db: float = math.inf
+    margin_db: float = math.nan
     rival_hz: float = math.nan
 
     @property
@@ -1074,17 +1083,14 @@ class SpeedEstimate:
 SPEED_RANGE_HZ = (10.0, 100.0)
 #: Relative half-width of the search around an approximate speed given by the user.
 SPEED_SEARCH_REL = 0.05
-#: Margins (dB, see SpeedEstimate.margin_db) from which diagnose_record trusts an estimated speed: within
-#: +-SPEED_SEARCH_REL of a given speed, and over SPEED_RANGE_HZ without one, which holds about 20 times as
-#: many candidate speeds, so that a chance comb fits better there. Measured on the eight shared CWRU records
-#: cut into 1, 2, 4 and 8 pieces (120 signals of 1.3-10 s): of the estimates that were off by more than
-#: 0.5 %, none had a margin above 1.5 dB within +-5 % of the nominal speed, nor above 5.2 dB over 600-6000 rpm,
-#: where the test rig's lines (shaft, cage at 0.4 f_r, bearing families) lie on a grid of f_r / 5 and fit
-#: 0.4, 0.8, 1.2, 1.8 or 2.7 f_r nearly as well as f_r. Every full record has >= 8 dB within +-5 %, and all
-#: but one < 6 dB over 600-6000 rpm: without a speed to start from such a record is refused rather than
-#: analysed at a wrong speed.
-SPEED_MARGIN_NEAR_DB = 2.0
-SPEED_MARGIN_BLIND_DB = 6.0
+#: Margin (dB, see SpeedEstimate.margin_db) from which diagnose_record trusts an estimated speed. Measured on
+#: the eight shared CWRU records cut into 1, 2, 4 and 8 pieces (120 signals of 1.3-10 s; scripts/
+#: study_record_methods.py, mode "speed"): of the estimates that were off by more than 0.5 %, none had a
+#: margin above 5.8 dB within +-5 % of the nominal speed, nor above 5.2 dB over 600-6000 rpm, where the test
+#: rig's lines (shaft, cage at 0.4 f_r, bearing families) lie on a grid of f_r / 5 and fit 0.4, 0.8, 1.2, 1.8
+#: or 2.7 f_r nearly as well as f_r. Every full record has >= 7.7 dB within +-5 %, and all but one < 6 dB over
+#: 600-6000 rpm: without a speed to start from such a record is refused rather than analysed at a wrong speed.
+SPEED_MARGIN_DB = 6.0
 
 
 def estimate_shaft_speed(
@@ -1139,7 +1145,7 @@ def estimate_shaft_speed(
     The margin (`SpeedEstimate.margin_db`) compares the chosen comb's score with the best score of the
     frequencies in the search range that are not 1/3, 1/2, 1, 2 or 3 times it. The estimate says how
     unique it is; whether to trust it is the caller's decision (:func:`diagnose_record` uses
-    :data:`SPEED_MARGIN_NEAR_DB` and :data:`SPEED_MARGIN_BLIND_DB`).
+    :data:`SPEED_MARGIN_DB`).
     """
     from scipy.ndimage import maximum_filter1d, median_filter
 
@@ -1194,10 +1200,11 @@ def estimate_shaft_speed(
     # the best comb of a speed that is not a harmonic relative of the chosen one: how unique the choice is
     related = np.zeros(grid.size, dtype=bool)
     for r in (1 / 3, 1 / 2, 1.0, 2.0, 3.0):
-        related |= np.abs(grid / (r * f_best) - 1.0) < 0.01
+        # within 1 %, or within the main lobe (+-2 bins of fs/n) of the fundamental's line: the same peak
+        related |= np.abs(grid / (r * f_best) - 1.0) < max(0.01, 2.0 * fs / n / (r * f_best))
     to_db = 20.0 / math.log(10.0)
-    if related.all():
-        margin_db, rival_hz = math.inf, math.nan
+    if related.all():  # the record is too short to tell the speeds of the search range apart
+        margin_db, rival_hz = math.nan, math.nan
     else:
         j = int(np.argmax(np.where(related, -np.inf, scores)))
         margin_db, rival_hz = float(to_db * (scores[related].max() - scores[j])), float(grid[j])

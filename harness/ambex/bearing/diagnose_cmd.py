@@ -58,7 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--fs", type=float, metavar="HZ",
                         help="sampling rate in Hz (default: CSV: from the time column; .mat: 12000, or 48000 "
-                             "for a CWRU normal baseline record, whose name says 'normal')")
+                             "for a CWRU normal baseline record, whose name says 'normal', unless the shaft "
+                             "harmonics near the RPM key fit only the other rate)")
     parser.add_argument("--rpm", type=float,
                         help="approximate shaft speed in rpm: the speed is estimated from the shaft harmonics "
                              "within +-5 %% of it (default: the .mat RPM key, likewise approximate; a CSV's "
@@ -252,28 +253,26 @@ def _cwru_rate(x: np.ndarray, path: Path, rpm: float | None) -> tuple[float, str
 
     By the name first: the normal baselines, whose names say 'normal', were taken at 48 kHz, the fault
     records at 12 kHz (the drive-end faults also at 48 kHz, in files whose names do not say so). Where a
-    speed is known (RPM key or --rpm) the shaft harmonics check the rate. Read at a rate 4 times too low,
-    every frequency looks 4 times lower: the harmonics 4k f_r still form a comb at the given speed, but the
-    record's own f_r then forms a full comb at a quarter of it. Read 4 times too high, no comb settles near
-    the given speed. A rate is consistent if the speed settles (dg.SPEED_MARGIN_NEAR_DB) and its quarter
-    does not; the name's rate is kept unless only the other one is consistent.
+    speed is known (`rpm`: the record's RPM key, else --rpm) the shaft harmonics check the rate. Read at a
+    rate 4 times too low, every frequency looks 4 times lower: the harmonics 4k f_r still form a comb at
+    the speed, but the record's own f_r then forms a full comb at a quarter of it. Read 4 times too high,
+    no comb settles near the speed. A rate is consistent if the speed settles (dg.SPEED_MARGIN_DB) and no
+    full comb (8 of 10 harmonics, the same margin) sits at its quarter; the name's rate is kept unless only
+    the other one is consistent.
     """
     by_name = CWRU_BASELINE_FS if "normal" in path.stem.lower() else dg.CWRU_FS
     if rpm is None or not (rpm > 0 and math.isfinite(rpm)):
         return by_name, "by the file name (no speed to check it against)"
 
-    def settles(fs, f_hz, harmonics, margin_db):
+    def settles(fs, f_hz, harmonics):
         try:
             est = dg.estimate_shaft_speed(x, fs, approx_hz=f_hz)
         except ValueError:  # the harmonics lie above fs/2 at this rate
             return False
-        return est.harmonics >= harmonics and est.margin_db >= margin_db
+        return est.harmonics >= harmonics and est.margin_db >= dg.SPEED_MARGIN_DB
 
     def consistent(fs):
-        # the quarter must be a full comb (8 of 10 harmonics, the blind margin) to contradict a rate: a comb
-        # of chance there reaches 5 harmonics and 2 dB (97 at 48 kHz)
-        return (settles(fs, rpm / 60.0, 3, dg.SPEED_MARGIN_NEAR_DB)
-                and not settles(fs, rpm / 240.0, 8, dg.SPEED_MARGIN_BLIND_DB))
+        return settles(fs, rpm / 60.0, 3) and not settles(fs, rpm / 240.0, 8)
 
     if consistent(by_name):
         return by_name, "by the file name, confirmed by the shaft harmonics"
@@ -281,7 +280,7 @@ def _cwru_rate(x: np.ndarray, path: Path, rpm: float | None) -> tuple[float, str
     if consistent(other):
         return other, (f"{other:g} Hz from the shaft harmonics near {rpm:g} rpm, which do not fit {by_name:g} Hz "
                        "(the file name's rate)")
-    return by_name, "by the file name (the shaft harmonics fit neither 12 nor 48 kHz)"
+    return by_name, "by the file name (the shaft harmonics confirm neither 12 nor 48 kHz)"
 
 
 def _load(args, path: Path):
@@ -290,7 +289,8 @@ def _load(args, path: Path):
     meta: dict = {"file": str(path)}
     suffix = path.suffix.lower()
     if suffix == ".mat":
-        signal, x, rpm, rpm_key = _read_mat(path, args.signal)
+        signal, x, key_rpm, rpm_key = _read_mat(path, args.signal)
+        rpm = key_rpm
         t0 = 0.0
         t = None
         meta["rpm_source"] = "--rpm" if args.rpm is not None else (f"mat key {rpm_key}" if rpm is not None else None)
@@ -298,8 +298,8 @@ def _load(args, path: Path):
         meta["rpm_exact"] = False
         if args.fs is not None:
             fs = args.fs
-        else:
-            fs, meta["fs_source"] = _cwru_rate(x, path, rpm)
+        else:  # the record's own key checks the rate where it has one: a --rpm may be a guess
+            fs, meta["fs_source"] = _cwru_rate(x, path, key_rpm if key_rpm is not None else rpm)
     elif suffix in (".csv", ".txt"):
         signal, x, t = _read_csv(path, args.signal)
         if args.fs is not None:
@@ -535,30 +535,48 @@ def _confusion_text(table: dict, classes) -> str:
 
 def _run_batch(args, paths: list[Path]) -> int:
     labels = _read_labels(args.labels) if args.labels else {}
+    _band(args.band)  # options that are wrong for every record stop the batch before the first one
+    if args.harmonics < 1:
+        raise InputError("--harmonics must be >= 1")
+    if args.geometry:
+        _geometry(args, True)
     rows = []
     for path in paths:
         truth = labels.get(path.name) if args.labels else _label_from_name(path)
         if truth is None:
             raise InputError(f"{path}: no label (not in --labels, and its name states none)")
-        d, meta, _, bearing = _analyse(args, path)
+        try:
+            d, meta, _, bearing = _analyse(args, path)
+        except InputError as e:  # this record only (no speed, unreadable, ...): the others are still analysed
+            rows.append({"file": str(path), "label": truth, "classification": None, "refused": str(e)})
+            print(f"{path.name:<24} {truth:<11} -> refused: {e}")
+            continue
         rows.append({"file": str(path), "label": truth, "classification": d.classification,
-                     "rpm_used": meta["rpm_used"], "speed": meta.get("speed_estimate"),
+                     "rpm_used": meta["rpm_used"], "speed": meta.get("speed_estimate"), "fs_hz": meta["fs_hz"],
+                     "fs_source": meta.get("fs_source"),
                      "indicators_db": {k: (v if math.isfinite(v) else None) for k, v in d.indicators.items()}})
         ind = "  ".join(f"{k} {v:5.1f}" for k, v in d.indicators.items())
         mark = "ok" if truth == d.classification else "WRONG"
         print(f"{path.name:<24} {truth:<11} -> {d.classification:<11} {mark:<5} {meta['rpm_used']:7.1f} rpm  {ind}")
+    analysed = [r for r in rows if r["classification"] is not None]
+    refused = [r for r in rows if r["classification"] is None]
     table = {t: {f: 0 for f in CLASSES} for t in CLASSES}
-    for r in rows:
+    for r in analysed:
         table[r["label"]][r["classification"]] += 1
     right = sum(table[c][c] for c in CLASSES)
     print("\n" + _confusion_text(table, CLASSES))
-    print(f"\n{right} of {len(rows)} records classified right")
+    print(f"\n{right} of {len(analysed)} records classified right"
+          + (f"; {len(refused)} refused (not in the table)" if refused else ""))
     if args.json:
         out = {"method": "ambex.diagnosis.diagnose_record", "records": rows, "classes": list(CLASSES),
-               "confusion": table, "right": right, "total": len(rows)}
+               "confusion": table, "right": right, "total": len(analysed), "refused": len(refused)}
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=2))
         print(f"wrote {args.json}")
+    if refused:
+        print(f"ambex diagnose: error: {len(refused)} of {len(rows)} records refused, first: {refused[0]['refused']}",
+              file=sys.stderr)
+        return 2
     return 0
 
 
