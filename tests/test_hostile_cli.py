@@ -45,6 +45,20 @@ def one_line_error(capsys, argv, status=2, *patterns) -> str:
 
 
 # ============================================================================ ambex run
+@pytest.mark.parametrize("setting, message", [
+    ("bearing=1234", "BearingPedestal.bearing: 1234 is outside the range its modelDescription declares: [6205, 61901]"),
+    ("BearingPedestal.n_balls=2", "BearingPedestal.n_balls: 2 is outside the range its modelDescription declares: "
+                                  "[3, 200]"),
+    ("AmbActuator.n_a=0", "AmbActuator.n_a: 0 is outside the range its modelDescription declares: >= 1"),
+])
+def test_value_outside_the_declared_range_is_refused_before_the_run(ssp, tmp_path, capsys, setting, message):
+    """A --set value outside the min/max of the FMU's modelDescription is a bad argument: one line, exit 2,
+    no results folder (before, the FMU refused it at t = 0: exit 1 and an empty results.csv)."""
+    out = tmp_path / "out"
+    one_line_error(capsys, ["run", ssp, *RUN, "--out", out, "--set", setting], 2, message)
+    assert not out.exists()
+
+
 def test_integer_outside_32_bits_is_refused_not_wrapped(ssp, tmp_path, capsys):
     """4294967299 = 2**32 + 3 would reach the FMU as 3 balls through a C int."""
     one_line_error(capsys, ["run", ssp, *RUN, "--out", tmp_path, "--set", "BearingPedestal.n_balls=4294967299"], 2,

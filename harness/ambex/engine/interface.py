@@ -36,6 +36,19 @@ class Variable:
     variability: str  # constant | fixed | tunable | discrete | continuous
     unit: str | None
     description: str | None
+    min: float | None = None  # the declared range (the variable's or its declared type's), None if open
+    max: float | None = None
+
+    def range_error(self, value) -> str | None:
+        """Why `value` lies outside the declared range, or None if it does not (or no range is declared)."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return None
+        lo, hi = self.min, self.max
+        if (lo is None or value >= lo) and (hi is None or value <= hi):
+            return None
+        bounds = (f"[{lo:g}, {hi:g}]" if lo is not None and hi is not None
+                  else f">= {lo:g}" if lo is not None else f"<= {hi:g}")
+        return f"{value!r} is outside the range its modelDescription declares: {bounds}"
 
     @property
     def settable(self) -> bool:
@@ -102,7 +115,8 @@ def read_interface(fmu_path: Path | str) -> FmuInterface:
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
         variables[v.name] = Variable(v.name, v.valueReference, v.type, v.causality or "local",
-                                     v.variability or "continuous", unit or None, v.description)
+                                     v.variability or "continuous", unit or None, v.description,
+                                     _bound(v, "min"), _bound(v, "max"))
     units: dict[str, dict[str, float]] = {}
     for u in md.unitDefinitions or []:
         if u.baseUnit is not None:
@@ -120,6 +134,17 @@ def read_interface(fmu_path: Path | str) -> FmuInterface:
                                                else {d.name for d in deps if d.causality == "input"})
     return FmuInterface(path, md.modelName, md.guid, md.coSimulation.modelIdentifier, variables, units,
                         dependencies, md.generationTool or "", getattr(md, "version", None))
+
+
+def _bound(v, which: str) -> float | None:
+    """A variable's declared min or max as a number (fmpy keeps them as text), else its declared type's."""
+    text = getattr(v, which, None)
+    if text is None and v.declaredType is not None:
+        text = getattr(v.declaredType, which, None)
+    try:
+        return None if text is None else float(text)
+    except (TypeError, ValueError):
+        return None
 
 
 def check_fit(system, interfaces: dict[str, FmuInterface], names: list[str] | None = None) -> None:

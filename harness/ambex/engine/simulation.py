@@ -67,7 +67,11 @@ class Simulation:
             raise KeyError(f"{comp} ({desc.path.name}) has no variable {var!r}")
         if v.causality not in ("parameter", "input"):
             raise ValueError(f"{name}: causality is {v.causality!r}, only parameters and inputs can be set")
-        self.system.component(comp).parameters[var] = _typed(v.type, value, name)
+        typed = _typed(v.type, value, name)
+        why = v.range_error(typed)
+        if why:  # refused before anything runs, rather than by the FMU at t = 0 with the results folder made
+            raise ValueError(f"{name}: {why}")
+        self.system.component(comp).parameters[var] = typed
         return [comp]
 
     def replace(self, component: str, fmu_path: Path | str, mapping: dict[str, str] | None = None) -> list[str]:
