@@ -188,6 +188,9 @@ def test_an_out_folder_of_another_study_is_refused_saying_what_differs(local_swe
     ("BiasCurrent.i_bias=uniform(0,2)", ["--design lhs"]),
     ("BiasCurrent.i_bias=0,1 --signal BearingPedestal.a_z_p", ["cannot record BearingPedestal.a_z_p"]),
     ("BiasCurrent.i_bias=0,1 --set BiasCurrent.i_bias=1", ["both varied and set to one value"]),
+    ("BiasCurrent.i_bias=0,1 --set bearing=1234", ["BearingPedestal.bearing: 1234 is outside the range its "
+                                                   "modelDescription declares: [6205, 61901]"]),
+    ("BiasCurrent.i_bias=0,1 --set nope=1", ["no component has a parameter 'nope'"]),
     ("BiasCurrent.i_bias=0,1 --window-start 0.5", ["analysis window starts at 0.5 s, outside the run"]),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(ssp, tmp_path, capsys, vary, words):
@@ -209,6 +212,16 @@ def test_a_dry_run_lists_the_cases_and_writes_nothing(ssp, tmp_path, capsys):
     assert "6 cases: 0 already done, 6 would run" in text
     assert "BiasCurrent.i_bias=0.5, BearingPedestal.shaft_speed=1800.0" in text
     assert not out.exists()
+
+
+def test_a_setting_without_a_component_goes_to_every_component_with_that_parameter(ssp, tmp_path):
+    """As `ambex run --set`: bearing=6205 reaches BearingPedestal, the only component of the default system
+    that declares `bearing`, and becomes part of the plan's fixed settings."""
+    from ambex.sweep.api import plan
+    from ambex.sweep.design import Design, parse_vary
+
+    p = plan(ssp, Design(tuple(parse_vary(["BiasCurrent.i_bias=0,1"]))), stop_time=0.1, fixed={"bearing": "6205"})
+    assert {job.fixed["BearingPedestal.bearing"] for job in p.jobs} == {6205} and len(p.jobs) == 2
 
 
 def test_a_folder_that_is_not_a_sweep_is_not_touched(ssp, tmp_path, capsys):

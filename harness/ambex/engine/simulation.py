@@ -51,14 +51,10 @@ class Simulation:
         """
         comp, dot, var = name.partition(".")
         if not dot and name:
-            targets = [c for c in self.components if getattr(self.describe(c).variables.get(name), "causality",
-                                                              None) == "parameter"]
-            if not targets:
-                raise KeyError(f"no component has a parameter {name!r} (components: {', '.join(self.components)}); "
-                               "give Component.variable")
-            for c in targets:
-                self.set(f"{c}.{name}", value)
-            return targets
+            targets = self.qualify(name)
+            for qualified in targets:
+                self.set(qualified, value)
+            return [q.partition(".")[0] for q in targets]
         if not var:
             raise ValueError(f"{name!r}: expected Component.variable or a parameter's name")
         desc = self.describe(comp)
@@ -73,6 +69,18 @@ class Simulation:
             raise ValueError(f"{name}: {why}")
         self.system.component(comp).parameters[var] = typed
         return [comp]
+
+    def qualify(self, name: str) -> list[str]:
+        """The "Component.variable" names a set(name, ...) goes to: `name` itself if it names a component, else
+        one per component whose FMU declares a parameter `name`; KeyError if none does."""
+        if "." in name:
+            return [name]
+        targets = [c for c in self.components
+                   if getattr(self.describe(c).variables.get(name), "causality", None) == "parameter"]
+        if not targets:
+            raise KeyError(f"no component has a parameter {name!r} (components: {', '.join(self.components)}); "
+                           "give Component.variable")
+        return [f"{c}.{name}" for c in targets]
 
     def replace(self, component: str, fmu_path: Path | str, mapping: dict[str, str] | None = None) -> list[str]:
         """Use another FMU for `component`, keeping its connections; refused (IncompatibleComponent) if the

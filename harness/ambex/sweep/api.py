@@ -149,8 +149,17 @@ def plan(system_path: Path | str, design: Design | CaseFile, *, stop_time: float
             raise SweepError(str(exc)) from None
 
     fixed_typed = {}
-    for name, raw in (fixed or {}).items():
-        fixed_typed[name] = typed_value(name, check_parameter(sim, name), raw)
+    for given, raw in (fixed or {}).items():
+        try:  # a name without a component goes to every component with that parameter, as in `ambex run --set`
+            qualified = sim.qualify(given)
+        except KeyError as exc:
+            raise SweepError(exc.args[0]) from None
+        for name in qualified:
+            fixed_typed[name] = typed_value(name, check_parameter(sim, name), raw)
+            comp, _, var = name.partition(".")
+            why = sim.describe(comp).variable(var).range_error(fixed_typed[name])
+            if why:
+                raise SweepError(f"{name}: {why}")
     names = list(design.names if isinstance(design, CaseFile) else (s.name for s in design.specs))
     clash = sorted(set(names) & set(fixed_typed))
     if clash:

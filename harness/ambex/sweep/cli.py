@@ -27,7 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cases", type=Path, metavar="FILE.csv",
                    help="the cases as a CSV file: a header of COMP.VAR names, one case per row (instead of --vary)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
-                   help="a parameter with the same value in every case (repeatable)")
+                   help="a parameter with the same value in every case (repeatable); VAR=VALUE without COMP "
+                        "sets it on every component that has a parameter VAR, as `ambex run --set` does")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="the sweep folder (sweep.json, cases/*.parquet, series/); rerun to continue it")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time [s] (default: the system's)")
@@ -60,8 +61,8 @@ def fixed_from_args(items: list[str]) -> dict:
     fixed = {}
     for item in items:
         name, sep, value = item.partition("=")
-        if not sep or "." not in name:
-            raise DesignError(f"--set {item!r}: expected COMP.VAR=VALUE")
+        if not sep or not name.strip() or not value.strip():
+            raise DesignError(f"--set {item!r}: expected COMP.VAR=VALUE or VAR=VALUE")
         fixed[name.strip()] = value.strip()
     return fixed
 
