@@ -959,8 +959,7 @@ def diagnose_record(
         f_r, source = float(shaft_hz), "given"
     else:
         speed = estimate_shaft_speed(x, fs, approx_hz=shaft_hz)
-        needed_db = SPEED_MARGIN_DB
-        if speed.harmonics >= 3 and speed.margin_db >= needed_db:
+        if speed.harmonics >= 3 and speed.margin_db >= SPEED_MARGIN_DB:
             f_r, source = speed.shaft_hz, "estimated" + (" near the given speed" if shaft_hz else "")
         elif shaft_hz is not None:
             f_r = float(shaft_hz)
@@ -971,14 +970,14 @@ def diagnose_record(
                           "apart)")
             else:
                 source = (f"given (the shaft harmonics fit {60 * speed.shaft_hz:.1f} and {60 * speed.rival_hz:.1f} "
-                          f"rpm about equally: margin {speed.margin_db:.1f} dB < {needed_db:g} dB)")
+                          f"rpm about equally: margin {speed.margin_db:.1f} dB < {SPEED_MARGIN_DB:g} dB)")
         elif speed.harmonics < 3:
             raise ValueError("the shaft speed cannot be estimated (fewer than 3 shaft harmonics stand out): "
                              "give an approximate speed")
         else:
             raise ValueError(f"the shaft speed is ambiguous: the spectrum's harmonics fit {60 * speed.shaft_hz:.1f} "
                              f"and {60 * speed.rival_hz:.1f} rpm about equally (margin {speed.margin_db:.1f} dB < "
-                             f"{needed_db:g} dB); give an approximate speed")
+                             f"{SPEED_MARGIN_DB:g} dB); give an approximate speed")
     k = kurtosis(x)
     if k >= IMPULSIVE_KURTOSIS:
         method = "pre-whitened full band"

@@ -290,11 +290,11 @@ def _load(args, path: Path):
     suffix = path.suffix.lower()
     if suffix == ".mat":
         signal, x, key_rpm, rpm_key = _read_mat(path, args.signal)
-        rpm = key_rpm
         t0 = 0.0
         t = None
-        meta["rpm_source"] = "--rpm" if args.rpm is not None else (f"mat key {rpm_key}" if rpm is not None else None)
-        rpm = args.rpm if args.rpm is not None else rpm
+        meta["rpm_source"] = "--rpm" if args.rpm is not None else (f"mat key {rpm_key}" if key_rpm is not None
+                                                                    else None)
+        rpm = args.rpm if args.rpm is not None else key_rpm
         meta["rpm_exact"] = False
         if args.fs is not None:
             fs = args.fs
@@ -471,13 +471,20 @@ def _read_labels(path: Path) -> dict[str, str]:
     return out
 
 
+def _check_options(args) -> None:
+    """InputError for options that are wrong whatever the record (a batch stops before its first one)."""
+    _band(args.band)
+    if args.harmonics < 1:
+        raise InputError("--harmonics must be >= 1")
+    if args.geometry:
+        _geometry(args, True)
+
+
 def _analyse(args, path: Path):
     """Load one record and diagnose it; returns (diagnosis, meta, geometry, bearing name)."""
     x, fs, rpm, meta = _load(args, path)
     geo, bearing = _geometry(args, path.suffix.lower() == ".mat", path)
     band = _band(args.band)
-    if args.harmonics < 1:
-        raise InputError("--harmonics must be >= 1")
     if band not in (None, "auto") and band[1] >= 0.5 * fs:
         raise InputError(f"--band upper edge must be below fs/2 = {0.5 * fs:g} Hz")
     classic = args.band is not None or args.squared or args.threshold_db is not None or args.harmonics != 3
@@ -535,11 +542,6 @@ def _confusion_text(table: dict, classes) -> str:
 
 def _run_batch(args, paths: list[Path]) -> int:
     labels = _read_labels(args.labels) if args.labels else {}
-    _band(args.band)  # options that are wrong for every record stop the batch before the first one
-    if args.harmonics < 1:
-        raise InputError("--harmonics must be >= 1")
-    if args.geometry:
-        _geometry(args, True)
     rows = []
     for path in paths:
         truth = labels.get(path.name) if args.labels else _label_from_name(path)
@@ -591,6 +593,7 @@ def run(args) -> int:
                 raise InputError(f"{option} {target} is a folder; give a file name in it")
         if args.png is not None and args.png.suffix[1:].lower() not in ("", "png", "svg", "pdf"):
             raise InputError(f"--png {args.png}: the plot is written as .png, .svg or .pdf")
+        _check_options(args)
         paths = _records(args.files, args.labels)
         if not paths:
             raise InputError(f"no .mat or .csv records in {', '.join(map(str, args.files))}")

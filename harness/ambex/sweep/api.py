@@ -27,6 +27,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..engine.interface import Variable
 from ..engine.simulation import Simulation, _typed, load_system
 from .design import CaseFile, Design, DesignError
 from .store import ResultStore, StudyConflict, type_of
@@ -87,8 +88,8 @@ def case_id(system_hash: str, parameters: dict, settings: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def check_parameter(sim: Simulation, name: str) -> str:
-    """Check that `name` ("Comp.var") can be swept, as `ambex run --set` checks it; returns its FMI type."""
+def check_parameter(sim: Simulation, name: str) -> Variable:
+    """Check that `name` ("Comp.var") can be swept, as `ambex run --set` checks it; returns its variable."""
     comp, _, var = name.partition(".")
     try:
         sim.system.component(comp)
@@ -103,7 +104,7 @@ def check_parameter(sim: Simulation, name: str) -> str:
     if driven:
         raise SweepError(f"{name}: is driven by the connection {driven[0]}, so a value set for it would be "
                          "overwritten at every step; vary the source's parameter instead")
-    return variable.type
+    return variable
 
 
 def typed_value(name: str, fmi_type: str, raw):
@@ -155,16 +156,16 @@ def plan(system_path: Path | str, design: Design | CaseFile, *, stop_time: float
         except KeyError as exc:
             raise SweepError(exc.args[0]) from None
         for name in qualified:
-            fixed_typed[name] = typed_value(name, check_parameter(sim, name), raw)
-            comp, _, var = name.partition(".")
-            why = sim.describe(comp).variable(var).range_error(fixed_typed[name])
+            variable = check_parameter(sim, name)
+            fixed_typed[name] = typed_value(name, variable.type, raw)
+            why = variable.range_error(fixed_typed[name])
             if why:
                 raise SweepError(f"{name}: {why}")
     names = list(design.names if isinstance(design, CaseFile) else (s.name for s in design.specs))
     clash = sorted(set(names) & set(fixed_typed))
     if clash:
         raise SweepError(f"{', '.join(clash)}: both varied and set to one value (--set)")
-    types = {n: check_parameter(sim, n) for n in names}
+    types = {n: check_parameter(sim, n).type for n in names}
     for spec in getattr(design, "specs", ()):
         if types[spec.name] in ("Integer", "Enumeration", "Boolean", "String") and not spec.is_list:
             raise SweepError(f"{spec.name} is of type {types[spec.name]}: give a list of values, not {spec.text!r}")
